@@ -130,24 +130,14 @@ def convergence() -> None:
     cell = load_cell_config()
     rows = {}
     pos = zone_params(cell)["delta_position_step_m"]
-    import yaml
-
-    refined = Path(tempfile.mkdtemp(prefix="zones_refined_")) / "cell.yaml"
-    raw = yaml.safe_load((ROOT / "config" / "cell.yaml").read_text())
-    raw["zones"]["placement"] = "refined"
-    refined.write_text(yaml.safe_dump(raw))
-    cell_ref = load_cell_config(refined)
-    for label, c, kw in (("configured", cell, {}), ("redundancy step x0.5", cell, {"redundancy_scale": 0.5}),
-                         ("delta position step x0.5", cell, {"position_step": pos / 2}),
-                         ("refined placement", cell_ref, {}),
-                         ("refined placement, delta position step x0.5", cell_ref, {"position_step": pos / 2})):
+    for label, kw in (("configured", {}), ("redundancy step x0.5", {"redundancy_scale": 0.5}),
+                      ("delta position step x0.5", {"position_step": pos / 2})):
         t0 = time.perf_counter()
-        _, _, meta = build(c, None, progress=False, **kw)
+        _, _, meta = build(cell, None, progress=False, **kw)
         rows[label] = meta["volumes_m3"]["aubo"]
         print(f"{label}: built in {time.perf_counter() - t0:.0f} s, O = "
               f"{[round(1e3 * v) for v in meta['placement_O_m']]} mm")
-    for base, label in (("configured", "redundancy step x0.5"), ("configured", "delta position step x0.5"),
-                        ("refined placement", "refined placement, delta position step x0.5")):
+    for base, label in (("configured", "redundancy step x0.5"), ("configured", "delta position step x0.5")):
         print(f"{base} -> {label}:")
         for m in ("none", "rack", "tube"):
             for c in ("alone", "home", "dosing"):

@@ -88,10 +88,19 @@ zones:
   aubo_joint_step_rad: 0.2617993877991494   # 15 deg
   aubo_tube_step_rad: 0.2617993877991494    # 15 deg (10 deg: 2 s more of the build for <= 10 % more tube zone B)
   aubo_rack_step_rad: 0.08726646259971647   # 5 deg (3 deg took 5.4 s of the build for 0.5-3 % more rack zone B)
-  # Table 1's AUBO workspaces W come from a per-cell search (zones/reach.py): a cell joins W when an admissible
-  # configuration puts P at its centre. The redundancy left once P is fixed is sampled on this step: the
-  # (theta5, phi = theta2+theta3+theta4) lattice for 'none', a 1-D one for 'tube', none for 'rack' (exact).
-  # Halving it (20 -> 10 deg) changes no Table 1 entry by more than 1.5 % (bench/zones.py --convergence).
+  # Table 1's AUBO workspaces W come from a per-cell search (zones/reach.py): 'touch' (default) counts a cell
+  # when an admissible configuration puts P at its centre or at one of its 8 corners, i.e. the cells the
+  # workspace meets: the paper's W holds the cells (Eq. 18) of the P of its joint lattice, which for a fine
+  # lattice are exactly those (+8-16 % over 'centre', the cells whose centre it holds). Table 1 only; the
+  # guard uses the zones B.
+  aubo_workspace_membership: touch
+  # The redundancy left once P is fixed is sampled on this step: the
+  # (theta5, phi = theta2+theta3+theta4) lattice for 'none', a 1-D one for 'tube' (alpha = pi/2 exactly).
+  # Halving it (20 -> 10 deg) changes no Table 1 entry by more than 2 % (bench/zones.py --convergence).
+  # 'rack' (Eq. 16, alpha <= delta_alpha) tries alpha = 0 (theta5 = phi = +-pi/2), then this many (theta5, phi)
+  # offsets on the rim of the 5 deg cone and half as many at half its radius: +3 / +6 / +8 % rack volume over
+  # alpha = 0 alone; 16 changes no entry by more than 0.1 % (test_zones_reach). 0 = alpha = 0 only.
+  aubo_rack_cone_ring: 8
   aubo_redundancy_step_rad: 0.3490658503988659   # 20 deg
   # Speed only: every cell is first searched on a lattice this many times coarser (60 deg, a subset of the
   # 20 deg one), then only the cells lacking a bit that a face neighbour has are searched on the fine lattice,

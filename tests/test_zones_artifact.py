@@ -72,11 +72,8 @@ def test_aubo_zone_is_conservative(art, cell):
     ok = ~links_intersect(seg, radii, serial.AUBO_PAIRS)
     assert ok.sum() > 100
     P = seg[ok, -1, 1]
-    # W counts a cell when P can sit at its centre: a lattice P lies in a W cell or next to one (the boundary)
-    near_W = W.copy()
-    for ax in range(3):
-        near_W |= np.roll(W, 1, ax) | np.roll(W, -1, ax)
-    assert near_W[tuple(grid.local(cell_of(P, grid.delta)).T)].all()
+    # W counts the cells the workspace touches (reach.touching_workspace_bits): a lattice P lies in a W cell
+    assert W[tuple(grid.local(cell_of(P, grid.delta)).T)].all()
     u = rng.normal(size=(ok.sum(), 8, 3))
     u /= np.linalg.norm(u, axis=-1, keepdims=True)
     t = rng.uniform(size=(ok.sum(), 8, 1))

@@ -45,7 +45,9 @@ def zone_params(cell: CellConfig, delta_m: float | None = None) -> dict[str, Any
         "aubo_rack_step_rad": float(z.get("aubo_rack_step_rad", math.radians(3))),
         "aubo_redundancy_step_rad": float(z.get("aubo_redundancy_step_rad", math.radians(20))),
         "aubo_redundancy_coarse_factor": int(z.get("aubo_redundancy_coarse_factor", 3)),
+        "aubo_rack_cone_ring": int(z.get("aubo_rack_cone_ring", 0)),
         "placement": str(z.get("placement", "refined")),
+        "aubo_workspace_membership": str(z.get("aubo_workspace_membership", "touch")),
         "home_tolerance_m": float(z.get("home_tolerance_m", 0.01)),
         "guard_margin_m": float(z.get("guard_margin_m", 0.02)),
         "rod_max_tilt_rad": d.get("rod_max_tilt_rad"),
@@ -55,6 +57,11 @@ def zone_params(cell: CellConfig, delta_m: float | None = None) -> dict[str, Any
         p["rod_max_tilt_rad"] = float(p["rod_max_tilt_rad"])
     if p["placement"] not in ("lattice", "refined"):
         raise ValueError(f"zones.placement must be 'lattice' or 'refined', got {p['placement']!r}")
+    if p["aubo_workspace_membership"] not in ("centre", "touch"):
+        raise ValueError("zones.aubo_workspace_membership must be 'centre' or 'touch', "
+                         f"got {p['aubo_workspace_membership']!r}")
+    if p["aubo_rack_cone_ring"] < 0:
+        raise ValueError(f"zones.aubo_rack_cone_ring must be >= 0, got {p['aubo_rack_cone_ring']}")
     if p["aubo_redundancy_coarse_factor"] < 1:
         raise ValueError(f"zones.aubo_redundancy_coarse_factor must be >= 1, got {p['aubo_redundancy_coarse_factor']}")
     for k in ("delta_m", "delta_position_step_m", "aubo_joint_step_rad", "aubo_tube_step_rad",
@@ -226,15 +233,21 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
             counts += r.counts
             bar.update(part.size)
     timings["aubo_s"] = time.perf_counter() - t0
-    # Table 1's W: the per-cell existence search (P at the cell centre, reach.py) replaces the lattice's
-    # end-effector cells, which depend on the joint step; B (the link cells) stays the enumeration's
+    # Table 1's W: the per-cell existence search (reach.py: the cells touching the workspace, or with
+    # membership 'centre' those whose centre it holds) replaces the lattice's end-effector cells, which
+    # depend on the joint step; B (the link cells) stays the enumeration's
     t0 = time.perf_counter()
     with Progress("aubo workspaces (per-cell search)", 1, progress) as bar:
         k = prm["aubo_redundancy_coarse_factor"]
-        W_bits, _ = cell_search.workspace_bits(
-            cell.aubo, O, grid, ctx_grid, CTX_BITS, prm["aubo_redundancy_step_rad"], n_threads=prm["threads"],
-            cells=cell_search.candidate_cells(cell.aubo, O, grid),
-            coarse_step=k * prm["aubo_redundancy_step_rad"] if k > 1 else None)
+        args = (cell.aubo, O, grid, ctx_grid, CTX_BITS, prm["aubo_redundancy_step_rad"])
+        coarse = k * prm["aubo_redundancy_step_rad"] if k > 1 else None
+        if prm["aubo_workspace_membership"] == "touch":
+            W_bits = cell_search.touching_workspace_bits(*args, n_threads=prm["threads"], coarse_step=coarse,
+                                                         rack_cone_ring=prm["aubo_rack_cone_ring"])
+        else:
+            W_bits, _ = cell_search.workspace_bits(*args, n_threads=prm["threads"], coarse_step=coarse,
+                                                   cells=cell_search.candidate_cells(cell.aubo, O, grid),
+                                                   rack_cone_ring=prm["aubo_rack_cone_ring"])
         bar.update()
     timings["aubo_reach_s"] = time.perf_counter() - t0
     W_bits = W_bits.reshape(grid.shape)

@@ -1,15 +1,17 @@
-"""The AUBO's workspaces W (Table 1) by a per-cell existence search: a cell joins W when an admissible
-configuration puts the end effector P exactly at the cell's centre (Eq. 21's T).
+"""The AUBO's workspaces W (Table 1) by a per-cell existence search: a point joins W when an admissible
+configuration puts the end effector P exactly there; Table 1 counts the cells whose centre or one of whose
+8 corners does (touching_workspace_bits), workspace_bits searches one point per cell.
 
 Why: a joint-space lattice leaves gaps between the P of neighbouring configurations that shrink only with the
 5-D lattice, so its volumes never converge in 30 s. Here P is fixed and only the arm's redundancy is sampled:
 given θ5 and φ = θ2 + θ3 + θ4, the AUBO's inverse kinematics is closed-form (θ1 from P's distance to the
 base axis and the lateral offset, θ2 and θ3 from the planar two-link arm L2, L3, θ4 = φ - θ2 - θ3) with
-up to 4 branches. The orientation limits fix the redundancy: 'rack' (Eq. 16, α = 0) is θ5 = φ = ±π/2, no
-search at all; 'tube' (Eq. 17, α = π/2) is θ5 ∈ {0} with φ free or φ ∈ {0, π} with θ5 free, a 1-D search;
-'none' samples (θ5, φ) on a 2-D lattice. Every candidate passes the same tests as the enumeration
-(serial.py): joint limits, self-intersection of non-adjacent links (ref. [26]), α, and the context's
-obstacle bits in the link cells (Fig. 11). A cell stops searching once every (mode, context) bit is found.
+up to 4 branches. The orientation limits fix the redundancy: 'rack' (Eq. 16, α ≤ δα) is θ5 = φ = ±π/2 (α = 0)
+and a few offsets inside the cone; 'tube' (Eq. 17, α = π/2) is θ5 ∈ {0} with φ free or φ ∈ {0, π} with θ5
+free, a 1-D search; 'none' samples (θ5, φ) on a 2-D lattice. Every candidate passes the same tests as the
+enumeration (serial.py): joint limits, self-intersection of non-adjacent links (ref. [26]), α, and the
+context's obstacle bits in the link cells (Fig. 11). A point stops searching once every (mode, context) bit is
+found.
 """
 from __future__ import annotations
 
@@ -169,13 +171,16 @@ def _admit(q, L, O, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, mode_mask
 
 @njit(parallel=True)
 def _search(cells, L, O, qlo, qhi, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, da, db, lat5, latphi,
-            reach2, n_threads, buf_len, init, out, witness):
+            reach2, n_threads, buf_len, init, off, rack_cone, out, witness):
     n_ctx = ctx_bits.shape[0]
     full = (1 << (3 * n_ctx)) - 1
     nyz = shape[1] * shape[2]
     nz = shape[2]
     n = cells.shape[0]
     thr7 = 0.5 * math.sqrt(3.0) * delta + radii[7] - 1e-9
+    # P = the cell's centre + off (|off| ≤ half the cell's diagonal): the distance fields are exact at the
+    # centre, so they bound P's distance to an obstacle centre from above by |off| more
+    offn = math.sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2])
     for th in prange(n_threads):
         q = np.zeros(5)
         a = np.empty((9, 3))
@@ -183,9 +188,9 @@ def _search(cells, L, O, qlo, qhi, radii, thr2, delta, lo, shape, ctx, edt, ctx_
         for ci in range(th, n, n_threads):
             f = cells[ci]
             ix, iy, iz = f // nyz, (f // nz) % shape[1], f % nz
-            px = (ix + lo[0]) * delta - O[0]
-            py = (iy + lo[1]) * delta - O[1]
-            pz = (iz + lo[2]) * delta - O[2]
+            px = (ix + lo[0]) * delta + off[0] - O[0]
+            py = (iy + lo[1]) * delta + off[1] - O[1]
+            pz = (iz + lo[2]) * delta + off[2] - O[2]
             dz = pz - L[0]
             if px * px + py * py + dz * dz > reach2:
                 continue
@@ -196,7 +201,7 @@ def _search(cells, L, O, qlo, qhi, radii, thr2, delta, lo, shape, ctx, edt, ctx_
             if ctx.shape[0] > 0:
                 pbits = ctx[f]
                 for b in range(3):
-                    if edt[b, f] <= thr7:
+                    if edt[b, f] + offn <= thr7:
                         pbits |= 1 << b
             blocked = 0
             for c in range(n_ctx):
@@ -206,17 +211,21 @@ def _search(cells, L, O, qlo, qhi, radii, thr2, delta, lo, shape, ctx, edt, ctx_
             for m in range(3):
                 imp |= blocked << (m * n_ctx)
             found = imp | (init[ci] & full)     # bits already found (by a coarser pass) are not searched again
-            # rack (Eq. 16): θ5 = φ = ±π/2
-            for s in range(2):
-                v = _HALF if s == 0 else -_HALF
-                for br in range(4):
-                    if _try(px, py, pz, v, v, br, L, O, qlo, qhi, q):
-                        nb = _admit(q, L, O, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, 3, da, db, found, a,
-                                    buf)
-                        if nb:
-                            found |= nb
-                            for k in range(5):
-                                witness[ci, k] = q[k]
+            # rack (Eq. 16): θ5 = φ = ±π/2 (α = 0), then the samples of the cone α ≤ δα around it
+            rack_all = ((1 << n_ctx) - 1) << n_ctx
+            for j in range(rack_cone.shape[0]):
+                if j > 0 and (found & rack_all) == rack_all:
+                    break
+                for s in range(2):
+                    v = _HALF if s == 0 else -_HALF
+                    for br in range(4):
+                        if _try(px, py, pz, v + rack_cone[j, 0], v + rack_cone[j, 1], br, L, O, qlo, qhi, q):
+                            nb = _admit(q, L, O, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, 3, da, db, found,
+                                        a, buf)
+                            if nb:
+                                found |= nb
+                                for k in range(5):
+                                    witness[ci, k] = q[k]
             # tube (Eq. 17): θ5 = 0 with φ free, or φ ∈ {0, π} with θ5 free
             tube_all = (((1 << n_ctx) - 1) << (2 * n_ctx)) | ((1 << n_ctx) - 1)
             for fam in range(3):
@@ -256,6 +265,18 @@ def _search(cells, L, O, qlo, qhi, radii, thr2, delta, lo, shape, ctx, edt, ctx_
                                     for k in range(5):
                                         witness[ci, k] = q[k]
             out[ci] = (found & ~imp) & full
+
+
+def rack_cone_offsets(delta_alpha: float, ring: int) -> np.ndarray:
+    """(θ5, φ) offsets [rad] from ±π/2 for 'rack': (0, 0) (α = 0) first, then `ring` points on a circle of
+    radius 0.999·δα and ring // 2 on one of δα / 2, all inside Eq. 16's cone (α = arccos(cos a · cos b) ≤ δα
+    when a² + b² ≤ δα²)."""
+    rows = [np.zeros((1, 2))]
+    for n, rho in ((ring, 0.999 * delta_alpha), (ring // 2, 0.5 * delta_alpha)):
+        if n:
+            t = 2.0 * math.pi * (np.arange(n) + 0.5 * (rho < delta_alpha * 0.9)) / n
+            rows.append(np.c_[rho * np.cos(t), rho * np.sin(t)])
+    return np.ascontiguousarray(np.concatenate(rows), float)
 
 
 def redundancy_lattices(g: AuboGeometry, step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -298,9 +319,9 @@ def reach_bound(g: AuboGeometry) -> float:
     return math.hypot(lateral, planar)
 
 
-def candidate_cells(g: AuboGeometry, base: np.ndarray, grid: Grid) -> np.ndarray:
-    """Flat indices of the grid cells whose centre lies within the reach bound of the shoulder D."""
-    D = np.asarray(base, float) + np.array([0.0, 0.0, g.L0])
+def candidate_cells(g: AuboGeometry, base: np.ndarray, grid: Grid, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Flat indices of the grid cells whose centre + offset [m] lies within the reach bound of the shoulder D."""
+    D = np.asarray(base, float) + np.array([0.0, 0.0, g.L0]) - np.asarray(offset, float)
     axes = [(np.arange(grid.shape[k]) + grid.lo[k]) * grid.delta - D[k] for k in range(3)]
     d2 = axes[0][:, None, None] ** 2 + axes[1][None, :, None] ** 2 + axes[2][None, None, :] ** 2
     return np.flatnonzero(d2.reshape(-1) <= reach_bound(g) ** 2)
@@ -320,14 +341,19 @@ def _face_neighbours_or(Wg: np.ndarray) -> np.ndarray:
 
 def workspace_bits(g: AuboGeometry, base: np.ndarray, grid: Grid, ctx_grid: np.ndarray | None,
                    ctx_bits: np.ndarray, step: float, n_threads: int = 2, cells: np.ndarray | None = None,
-                   coarse_step: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+                   coarse_step: float | None = None, offset=(0.0, 0.0, 0.0),
+                   init: np.ndarray | None = None, rack_cone_ring: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """W bits per cell (flat uint16 over the grid; bit mode·n_ctx + ctx) and a witness configuration (N, 5)
     per searched cell (NaN where none). cells: flat indices to search (default: every cell of the grid).
 
-    coarse_step: search every cell on this coarser redundancy lattice first, then search on `step` only the
-    cells that lack a bit some face neighbour has, repeated until nothing changes (the boundary of each
-    workspace). Every bit found is a true witness either way; what the fine pass skips are cells whose whole
+    coarse_step: search every cell on this coarser redundancy lattice (and 'rack' at α = 0 only) first, then
+    search on `step` (and the whole rack cone) only the cells that lack a bit some face neighbour has,
+    repeated until nothing changes (the boundary of each workspace). Every bit found is a true witness either way; what the fine pass skips are cells whose whole
     neighbourhood lacks the bit on the coarse lattice (test_zones_reach compares it with the full search).
+    offset [m]: search the points centre + offset instead of the centres (|offset| ≤ half the cell's diagonal).
+    init: bits per searched cell not to search for (they are reported as found).
+    rack_cone_ring: 'rack' tries α = 0, then this many (θ5, φ) offsets on the rim of Eq. 16's cone and half
+    as many inside it (0: α = 0 only, exact for δα = 0).
     """
     radii = np.array([g.link_radius[k] for k in ("base", "shoulder", "upper_arm", "elbow", "forearm",
                                                   "wrist1", "wrist2", "flange")], float)
@@ -344,8 +370,12 @@ def workspace_bits(g: AuboGeometry, base: np.ndarray, grid: Grid, ctx_grid: np.n
     reach2 = (reach_bound(g) + 1e-9) ** 2
     n_bits = 3 * len(ctx_bits)
     full = (1 << n_bits) - 1
+    off = np.asarray(offset, float).reshape(3)
+    fine_cone = rack_cone_offsets(g.delta_alpha, rack_cone_ring)
+    if np.linalg.norm(off) > 0.5 * math.sqrt(3.0) * delta + 1e-12:
+        raise ValueError("offset beyond the cell's half diagonal")
 
-    def run(sel: np.ndarray, lat_step: float, init: np.ndarray):
+    def run(sel: np.ndarray, lat_step: float, init: np.ndarray, cone: np.ndarray = fine_cone):
         lat5, latphi = redundancy_lattices(g, lat_step)
         out = np.zeros(len(sel), np.int64)
         wit = np.full((len(sel), 5), np.nan)
@@ -353,15 +383,16 @@ def workspace_bits(g: AuboGeometry, base: np.ndarray, grid: Grid, ctx_grid: np.n
                 np.asarray(g.joint_min, float), np.asarray(g.joint_max, float), radii, pair_thresholds(radii),
                 float(delta), lo, shape, ctx, edt, np.asarray(ctx_bits, np.int64), float(g.delta_alpha),
                 float(g.delta_beta), lat5, latphi, reach2, int(n_threads), buf_len,
-                np.ascontiguousarray(init, np.int64), out, wit)
+                np.ascontiguousarray(init, np.int64), off, cone, out, wit)
         return out, wit
 
     W = np.zeros(grid.size, np.uint16)
+    init = np.zeros(len(cells), np.int64) if init is None else np.asarray(init, np.int64) & full
     if coarse_step is None:
-        out, witness = run(cells, step, np.zeros(len(cells), np.int64))
+        out, witness = run(cells, step, init)
         W[cells] = out.astype(np.uint16)
         return W, witness
-    out, witness = run(cells, coarse_step, np.zeros(len(cells), np.int64))
+    out, witness = run(cells, coarse_step, init, rack_cone_offsets(g.delta_alpha, 0))   # α = 0 only
     W[cells] = out.astype(np.uint16)
     slot = np.full(grid.size, -1, np.int64)
     slot[cells] = np.arange(len(cells))
@@ -378,3 +409,84 @@ def workspace_bits(g: AuboGeometry, base: np.ndarray, grid: Grid, ctx_grid: np.n
         W[todo] = o2.astype(np.uint16)
         witness[slot[todo[gained]]] = w2[gained]
     return W, witness
+
+
+def touching_bits(centre_bits: np.ndarray, corner_bits: np.ndarray) -> np.ndarray:
+    """Bits of the cells that touch the workspace: a cell's own (centre) bits OR those of its 8 corners.
+
+    centre_bits and corner_bits are (nx, ny, nz) grids; corner_bits[c] holds the bits of the point
+    (c + lo + ½)·δ, so cell i's corners are the corner indices i - 1 and i on each axis."""
+    out = centre_bits.copy()
+    for sx in (0, 1):
+        for sy in (0, 1):
+            for sz in (0, 1):
+                sh = corner_bits
+                # cell i takes corner i - s: shift the corner grid up by s along each axis
+                src = sh[:sh.shape[0] - sx, :sh.shape[1] - sy, :sh.shape[2] - sz]
+                out[sx:, sy:, sz:] |= src
+    return out
+
+
+def _adjacent_or_and(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """OR and AND of the bits of the 8 cells around every corner point: corner c touches cells c and c + 1 on
+    each axis (cells beyond the grid count as empty)."""
+    Tp = np.pad(T, ((0, 1), (0, 1), (0, 1)))
+    n = T.shape
+    o = np.zeros_like(T)
+    a = np.full_like(T, -1)
+    for sx in (0, 1):
+        for sy in (0, 1):
+            for sz in (0, 1):
+                v = Tp[sx:sx + n[0], sy:sy + n[1], sz:sz + n[2]]
+                o |= v
+                a &= v
+    return o, a
+
+
+def touching_workspace_bits(g: AuboGeometry, base: np.ndarray, grid: Grid, ctx_grid: np.ndarray | None,
+                            ctx_bits: np.ndarray, step: float, n_threads: int = 2,
+                            coarse_step: float | None = None, prune: bool = True,
+                            rack_cone_ring: int = 0) -> np.ndarray:
+    """W bits (flat uint16) of the cells that touch each workspace: a cell's centre or one of its 8 corners is
+    admissible (the converged form of the paper's W, whose cells hold some P of a joint lattice, Eq. 18).
+
+    The centres come from workspace_bits. prune: a corner is searched only for the bits that some but not all
+    of its 8 cells have (inside a workspace and far from it a corner changes nothing), then, as cells gain
+    bits, for those that a face neighbour on the corner lattice has, until nothing changes; False searches
+    every corner for every bit (the reference for the tests).
+    """
+    full = (1 << (3 * len(ctx_bits))) - 1
+    kw = {"rack_cone_ring": rack_cone_ring}
+    centre, _ = workspace_bits(g, base, grid, ctx_grid, ctx_bits, step, n_threads,
+                               candidate_cells(g, base, grid), coarse_step, **kw)
+    half = np.full(3, 0.5 * grid.delta)
+    corner_cand = candidate_cells(g, base, grid, half)
+    Wc = centre.reshape(grid.shape).astype(np.int64)
+    if not prune:
+        K, _ = workspace_bits(g, base, grid, ctx_grid, ctx_bits, step, n_threads, corner_cand, coarse_step,
+                              offset=half, **kw)
+        return touching_bits(Wc, K.reshape(grid.shape).astype(np.int64)).reshape(-1).astype(np.uint16)
+    is_cand = np.zeros(grid.size, bool)
+    is_cand[corner_cand] = True
+    K = np.zeros(grid.size, np.int64)
+    searched = np.zeros(grid.size, np.int64)
+    T = Wc
+    first = True
+    while True:
+        o, a = _adjacent_or_and(T)
+        want = (o & ~a & full).reshape(-1) & ~searched
+        if not first:
+            # later passes: only where a face neighbour on the corner lattice was admitted (the boundary rule
+            # of workspace_bits' fine passes; a cell's diagonal corners are not face neighbours)
+            want &= _face_neighbours_or(K.reshape(grid.shape)).reshape(-1) & ~K
+        first = False
+        want[~is_cand] = 0
+        todo = np.flatnonzero(want)
+        if todo.size == 0:
+            break
+        got, _ = workspace_bits(g, base, grid, ctx_grid, ctx_bits, step, n_threads, todo, offset=half,
+                                init=~want[todo] & full, **kw)
+        K[todo] |= got[todo].astype(np.int64) & want[todo]
+        searched[todo] |= want[todo]
+        T = touching_bits(Wc, K.reshape(grid.shape))
+    return T.reshape(-1).astype(np.uint16)
