@@ -143,7 +143,9 @@ def test_node_over_rtu_to_the_emulator(tmp_path, zones_dir, poses):
 
     q_in, q_out = poses
     record = tmp_path / "rec.jsonl"
-    with PtyPair(baudrate=115200) as pp, Processes() as procs:
+    # the relay runs in its own process: in this one the rclpy executor and the garbage of earlier tests can
+    # hold the GIL for a second, which stalled the line past 3 x 0.3 s at configure on a fresh-clone run
+    with PtyPair(baudrate=115200, process=True) as pp, Processes() as procs:
         _, _, ctl = start_emulator(procs, tmp_path / "emu.log", serial=pp.a, record=record, initial_theta=q_in)
         node = procs.start(["delta_driver", "--ros-args", "-r", "__ns:=/aliquot", "--params-file", PARAMS,
                             # the demo's link settings: on a loaded box a 0.1 s x 1 try RTU read over the pty timed
