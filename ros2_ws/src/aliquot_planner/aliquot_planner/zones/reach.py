@@ -272,9 +272,10 @@ def rack_cone_offsets(delta_alpha: float, ring: int) -> np.ndarray:
     radius 0.999·δα and ring // 2 on one of δα / 2, all inside Eq. 16's cone (α = arccos(cos a · cos b) ≤ δα
     when a² + b² ≤ δα²)."""
     rows = [np.zeros((1, 2))]
-    for n, rho in ((ring, 0.999 * delta_alpha), (ring // 2, 0.5 * delta_alpha)):
+    # the inner ring is turned by half its spacing, so its points fall between the rim's
+    for n, rho, phase in ((ring, 0.999 * delta_alpha, 0.0), (ring // 2, 0.5 * delta_alpha, 0.5)):
         if n:
-            t = 2.0 * math.pi * (np.arange(n) + 0.5 * (rho < delta_alpha * 0.9)) / n
+            t = 2.0 * math.pi * (np.arange(n) + phase) / n
             rows.append(np.c_[rho * np.cos(t), rho * np.sin(t)])
     return np.ascontiguousarray(np.concatenate(rows), float)
 
@@ -348,8 +349,9 @@ def workspace_bits(g: AuboGeometry, base: np.ndarray, grid: Grid, ctx_grid: np.n
 
     coarse_step: search every cell on this coarser redundancy lattice (and 'rack' at α = 0 only) first, then
     search on `step` (and the whole rack cone) only the cells that lack a bit some face neighbour has,
-    repeated until nothing changes (the boundary of each workspace). Every bit found is a true witness either way; what the fine pass skips are cells whose whole
-    neighbourhood lacks the bit on the coarse lattice (test_zones_reach compares it with the full search).
+    repeated until nothing changes (the boundary of each workspace). Every bit found is a true witness either
+    way; what the fine pass skips are cells whose whole neighbourhood lacks the bit on the coarse lattice
+    (test_zones_reach compares it with the full search).
     offset [m]: search the points centre + offset instead of the centres (|offset| ≤ half the cell's diagonal).
     init: bits per searched cell not to search for (they are reported as found).
     rack_cone_ring: 'rack' tries α = 0, then this many (θ5, φ) offsets on the rim of Eq. 16's cone and half
@@ -420,10 +422,9 @@ def touching_bits(centre_bits: np.ndarray, corner_bits: np.ndarray) -> np.ndarra
     for sx in (0, 1):
         for sy in (0, 1):
             for sz in (0, 1):
-                sh = corner_bits
                 # cell i takes corner i - s: shift the corner grid up by s along each axis
-                src = sh[:sh.shape[0] - sx, :sh.shape[1] - sy, :sh.shape[2] - sz]
-                out[sx:, sy:, sz:] |= src
+                n = corner_bits.shape
+                out[sx:, sy:, sz:] |= corner_bits[:n[0] - sx, :n[1] - sy, :n[2] - sz]
     return out
 
 
