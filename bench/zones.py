@@ -88,10 +88,11 @@ def guard_timing(art: Path) -> None:
     rng = np.random.default_rng(0)
     t = np.linspace(0.0, 1.0, 101)[:, None]
     cases = {}
+    zt = guard.meta["table_surface_z_m"]     # platform heights above the table, clear of its cells
     # delta: 1 s moves between random points of the dosing side, 0.1-0.35 m apart (~ the cell's speeds)
     pts = []
     while len(pts) < 200:
-        a = np.array([rng.uniform(0.05, 0.3), rng.uniform(-0.2, 0.2), rng.uniform(-0.82, -0.75)])
+        a = np.array([rng.uniform(0.05, 0.3), rng.uniform(-0.2, 0.2), zt + rng.uniform(0.24, 0.31)])
         b = a + rng.uniform(-0.15, 0.15, 3) * [1, 1, 0.2]
         b[0] = max(b[0], 0.05)
         th, ok = dk.ik(np.stack([a, b]), cell.delta)

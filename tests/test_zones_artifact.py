@@ -99,15 +99,16 @@ def test_guard_accepts_paths_inside_and_refuses_outside(guard, cell, art):
     r = guard.check_path("delta", path, "home")
     assert not r.ok and r.sample_index is not None and r.sample_index > 0 and r.link in dk.LINK_NAMES
     assert r.cell is not None and not art.arrays["guard_delta_home"][tuple(np.subtract(r.cell, art.grid.lo))]
-    # dosing: fine on the dosing side, refused when it crosses to x < 0
-    dosing = _delta_q(cell, [[0.2, 0.08, -0.75], [0.15, -0.08, -0.76], [0.12, 0.0, -0.75]])
+    # dosing: fine on the dosing side, refused when it crosses to x < 0 (platform heights above the table z_O)
+    z = art.meta["table_surface_z_m"] + 0.31
+    dosing = _delta_q(cell, [[0.2, 0.08, z], [0.15, -0.08, z - 0.01], [0.12, 0.0, z]])
     assert guard.check_path("delta", dosing, "dosing").ok
-    across = _delta_q(cell, [[0.2, 0.08, -0.75], [-0.2, 0.08, -0.75]])
+    across = _delta_q(cell, [[0.2, 0.08, z], [-0.2, 0.08, z]])
     r = guard.check_path("delta", across, "dosing")
     assert not r.ok and 0 < r.path_param < 1
     assert guard.check_path("delta", across, "interaction").ok
     # the tool may not reach the table's cells (z_O) in any scenario
-    low = _delta_q(cell, [[0.15, 0.0, -0.8], [0.15, 0.0, -1.0]])
+    low = _delta_q(cell, [[0.15, 0.0, z - 0.05], [0.15, 0.0, art.meta["table_surface_z_m"] + 0.06]])
     r = guard.check_path("delta", low, "interaction")
     assert not r.ok and r.link == "tool"
 
@@ -163,7 +164,7 @@ def test_guard_refuses_a_stale_or_missing_artifact(zones_dir, cell, tmp_path):
 def test_guard_time_per_motion(guard, cell):
     """A 1 s motion of each robot (as the drivers send them) is checked; timing is printed by bench/zones.py."""
     t = np.linspace(0, 1, 50)[:, None]
-    qa = np.array([2.9, 1.0, -1.7, 0.0, 1.0, 0.0]) + t * np.array([-0.3, 0.1, -0.1, 0.0, 0.2, 0.0])
+    qa = np.array([2.9, 1.0, -1.7, 0.0, 1.0, 0.0]) + t * np.array([-0.3, 0.0, 0.0, 0.2, 0.0, 0.0])  # as q_away
     r = guard.check_path("aubo", qa, "dosing")
     assert r.ok and 2 <= r.n_samples <= 50   # thinned to what keeps the δ/2 bound
 

@@ -28,6 +28,7 @@ from aliquot_planner.zones._jit import njit
 from aliquot_planner.zones.artifact import ZoneArtifactError
 from aliquot_planner.zones.grid import Grid
 from aliquot_planner.zones.scenarios import CARRYING, GUARD_ZONES, ROBOTS, SCENARIOS
+from aliquot_planner.zones.serial import MOUNTED_LINKS
 from aliquot_planner.zones.spherocylinder import HALF_DIAG, _d2
 
 __all__ = ["GuardResult", "ZoneGuard", "ZoneArtifactError"]
@@ -240,7 +241,8 @@ class ZoneGuard:
             if name not in zones:
                 raise ZoneArtifactError(f"zones artifact lacks {name}; rebuild it")
             self._zones[key] = (np.ascontiguousarray(zones[name], dtype=np.bool_).reshape(-1), mode == "in")
-        # the AUBO's base link stands on the table: check it against the delta's zone only
+        # the AUBO's base and shoulder links stand on the table at heights no joint changes (O to D vertical,
+        # D to E horizontal L0 above the table): check them against the delta's zone only (serial.MOUNTED_LINKS)
         self._aubo_base_zone = {s: np.ascontiguousarray(zones[f"guard_aubo_{s}"] & ~zones["table"]).reshape(-1)
                                 for s in SCENARIOS}
         # distance-to-violation fields: most links are cleared by a few lookups (_check_fast)
@@ -388,12 +390,13 @@ class ZoneGuard:
             def run(sg, rr, zz, kin, cl):
                 return _check_segments(sg, rr, d, lo, sh, zz, kin)
         if robot == "aubo":
-            i, j, ix, iy, iz = run(np.ascontiguousarray(seg[:, :1]), radii[:1], self._aubo_base_zone[scenario],
+            m = MOUNTED_LINKS
+            i, j, ix, iy, iz = run(np.ascontiguousarray(seg[:, :m]), radii[:m], self._aubo_base_zone[scenario],
                                    False, self._aubo_base_clear[scenario])
             if i < 0:
-                i, j, ix, iy, iz = run(np.ascontiguousarray(seg[:, 1:]), radii[1:], zone, False,
+                i, j, ix, iy, iz = run(np.ascontiguousarray(seg[:, m:]), radii[m:], zone, False,
                                        self._clear[(robot, scenario)])
-                j = j + 1 if i >= 0 else j
+                j = j + m if i >= 0 else j
         else:
             i, j, ix, iy, iz = run(seg, radii, zone, keep_in, self._clear[(robot, scenario)])
         if i >= 0:

@@ -25,6 +25,7 @@ from aliquot_planner.zones._jit import njit, prange
 from aliquot_planner.zones.grid import Grid
 from aliquot_planner.zones.serial import (
     MOUNTED_LINK_IGNORES,
+    MOUNTED_LINKS,
     _anchors,
     _ctx_ok,
     _link_hits,
@@ -155,7 +156,7 @@ def _admit(q, L, O, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, mode_mask
         for kk in range(8):
             k = 7 - kk  # the links nearest P first: P lies next to the obstacles in the cells that search long
             h |= _link_bits_fast(a, k, radii[k], delta, lo, shape, ctx, edt, buf,
-                                 MOUNTED_LINK_IGNORES if k == 0 else 0)
+                                 MOUNTED_LINK_IGNORES if k < MOUNTED_LINKS else 0)
             if (_ctx_ok(h, ctx_bits) & open_ctx) == 0:
                 return 0
     for k in range(2, 8):

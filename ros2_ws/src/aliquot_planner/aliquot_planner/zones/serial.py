@@ -26,7 +26,10 @@ MODES = ("none", "rack", "tube")
 BIT_TABLE, BIT_HOME, BIT_DOSING = 1, 2, 4
 #: Link pairs checked for self-intersection: every non-adjacent pair of the 8 links (anchors O..P).
 AUBO_PAIRS = np.array([(i, j) for i in range(8) for j in range(i + 2, 8)], dtype=np.int64)
-#: Link 0 (O -> D) stands on the table: the table bit does not apply to it.
+#: Links 0 (O -> D, vertical) and 1 (D -> E, horizontal at L0) stand on the table at heights no joint changes:
+#: the table bit does not apply to them. (The table's cell layer, round(z_O/δ)·δ, can sit δ/2 above the base;
+#: the shoulder's cell threshold would then "hit" it in every configuration.)
+MOUNTED_LINKS = 2
 MOUNTED_LINK_IGNORES = BIT_TABLE
 
 
@@ -151,7 +154,7 @@ def _enumerate(q1s, q2s, q3s, w4_kind, w4_val, q5opt, q4lo, q4hi, L, O, radii, t
             if raster:
                 ns[0], h0, o = _link_hits(a, 0, radii[0], delta, lo, shape, ctx, bufs[0], MOUNTED_LINK_IGNORES)
                 outside += o
-                ns[1], h1, o = _link_hits(a, 1, radii[1], delta, lo, shape, ctx, bufs[1], 0)
+                ns[1], h1, o = _link_hits(a, 1, radii[1], delta, lo, shape, ctx, bufs[1], MOUNTED_LINK_IGNORES)
                 outside += o
             acc1 = 0
             for i2 in range(q2s.shape[0]):
