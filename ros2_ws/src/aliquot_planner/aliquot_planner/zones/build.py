@@ -171,7 +171,6 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     t0 = time.perf_counter()
     with Progress("delta zones", 3, progress) as bar:
         delta_W = workspace.workspace_cells(grid, ds.p)
-        delta_B = workspace.zone_fig9(grid, ds.seg, ds.radii)
         bar.update()
         # Scenario 2: A = W_d ∩ {x > 0}, less the positions whose links reach into the AUBO's base link (O to D,
         # fixed in every scenario: Fig. 11 with C = those cells). The rods of the lowest x > 0 positions cross
@@ -184,6 +183,8 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
         dos &= clear_of_base
         delta_dosing_W = workspace.workspace_cells(grid, ds.p[dos])
         delta_dosing_B = workspace.zone_fig9(grid, ds.seg[dos], ds.radii)
+        # the zone of a union of positions is the union of their zones: the dosing ones are not rasterised twice
+        delta_B = delta_dosing_B | workspace.zone_fig9(grid, ds.seg[~dos], ds.radii)
         bar.update()
         tol = prm["home_tolerance_m"]
         off = np.stack(np.meshgrid(*[np.array([-tol, 0.0, tol])] * 3, indexing="ij"), -1).reshape(-1, 3)
@@ -209,7 +210,7 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     lattice_margin = lattice_link_margin(ds, cell, prm["delta_position_step_m"])
     usable, _ = workspace.zone_fig11(grid, ds.seg, ds.radii + eps, table)
     guard_delta_dosing = rasterise(grid, ds.seg[usable & dos], ds.radii + eps)
-    guard_delta_all = rasterise(grid, ds.seg[usable], ds.radii + eps)
+    guard_delta_all = guard_delta_dosing | rasterise(grid, ds.seg[usable & ~dos], ds.radii + eps)
     timings["guard_zones_s"] = time.perf_counter() - t0
 
     # 4.5 the AUBO given (delta zone ∪ table), every mode and context in one pass
