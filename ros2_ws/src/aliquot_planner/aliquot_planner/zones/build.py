@@ -50,11 +50,11 @@ def zone_params(cell: CellConfig, delta_m: float | None = None) -> dict[str, Any
         "aubo_workspace_membership": str(z.get("aubo_workspace_membership", "touch")),
         "home_tolerance_m": float(z.get("home_tolerance_m", 0.01)),
         "guard_margin_m": float(z.get("guard_margin_m", 0.02)),
-        "ball_joint_max_skew_rad": d.get("ball_joint_max_skew_rad"),
+        "rod_max_tilt_rad": d.get("rod_max_tilt_rad"),
         "threads": int(z.get("threads", 2)),
     }
-    if p["ball_joint_max_skew_rad"] is not None:
-        p["ball_joint_max_skew_rad"] = float(p["ball_joint_max_skew_rad"])
+    if p["rod_max_tilt_rad"] is not None:
+        p["rod_max_tilt_rad"] = float(p["rod_max_tilt_rad"])
     if p["placement"] not in ("lattice", "refined"):
         raise ValueError(f"zones.placement must be 'lattice' or 'refined', got {p['placement']!r}")
     if p["aubo_workspace_membership"] not in ("centre", "touch"):
@@ -131,7 +131,7 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     t0 = time.perf_counter()
     A = workspace.delta_position_grid(cell.delta, prm["delta_position_step_m"])
     with Progress("delta workspace", 1, progress) as bar:
-        ds = workspace.delta_set(A, cell.delta, prm["ball_joint_max_skew_rad"])
+        ds = workspace.delta_set(A, cell.delta, prm["rod_max_tilt_rad"])
         bar.update()
     timings["delta_workspace_s"] = time.perf_counter() - t0
 
@@ -147,8 +147,8 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     # Eqs. 23-26 take extremes of the lattices; refined off them (extremes.py) O and P_h do not move with the
     # position step or the joint step (the lattice values stay in zones.json as placement_lattice)
     xr_ref = extremes.aubo_x_range(cell.aubo, (float(xr_lat[0]), float(xr_lat[1])))
-    ex = extremes.delta_extremes(ds.p, cell.delta, prm["delta_position_step_m"], prm["ball_joint_max_skew_rad"])
-    O_ref = placement.aubo_base_from(ex.x_max, ex.z_widest_low, xr_ref)
+    ex = extremes.delta_extremes(ds.p, cell.delta, prm["delta_position_step_m"], prm["rod_max_tilt_rad"])
+    O_ref = placement.aubo_base_from(ex.x_max, ex.z_at_x_max, xr_ref)
     if prm["placement"] == "refined":
         O, P_h, xr = O_ref, np.array([0.0, 0.0, ex.z_top]), xr_ref
     else:   # "lattice": the extremes of the lattices, as Eqs. 23-26 print them
@@ -308,8 +308,7 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
                               "aubo_x_range_at_O0_m": [float(xr_lat[0]), float(xr_lat[1])]},
         "placement_refined": {"placement_O_m": O_ref.tolist(), "home_m": [0.0, 0.0, ex.z_top],
                               "aubo_x_range_at_O0_m": [float(xr_ref[0]), float(xr_ref[1])]},
-        "delta_extremes_m": {"x_max": ex.x_max, "z_at_x_max": ex.z_at_x_max, "z_top": ex.z_top,
-                             "z_widest_low": ex.z_widest_low},
+        "delta_extremes_m": {"x_max": ex.x_max, "z_at_x_max": ex.z_at_x_max, "z_top": ex.z_top},
         "guard_link_margin_m": eps,
         "lattice_link_motion_m": lattice_margin,
         "delta_positions": {"lattice": int(len(A)), "admissible": int(len(ds.p)), "clear_of_table": int(usable.sum()),
