@@ -198,3 +198,28 @@ def test_refined_placement_is_lattice_free_and_keeps_the_dosing_workspace(tmp_pa
     v = meta["volumes_m3"]["aubo"]
     for mode in ("none", "rack", "tube"):
         assert 0.6 * PAPER_TABLE1[mode]["dosing"] < v[mode]["dosing"] < 1.4 * PAPER_TABLE1[mode]["dosing"]
+
+
+def test_guard_exempts_the_fixed_height_base_and_shoulder_from_the_table(art, cell):
+    # The table's cell layer can lie up to δ/2 above the AUBO's base, inside the shoulder's cell threshold: the
+    # shoulder (D -> E, at a height no joint changes) would then "hit" the table in every configuration. Put the
+    # table's cells where the base and the shoulder are: the guard still passes the arm, and refuses it when
+    # the same cells hold a link that moves (the forearm's).
+    from aliquot_planner.zones.spherocylinder import rasterise
+    q = np.array([[2.9, 1.0, -1.7, 0.0, 1.0, 0.0], [2.6, 1.0, -1.7, 0.2, 1.0, 0.0]])
+    O = np.array(art.meta["placement_O_m"])
+    dense = q[0] + np.linspace(0.0, 1.0, 200)[:, None] * (q[1] - q[0])    # every sample the guard may check
+    seg, radii = ak.link_segments(dense, cell.aubo, O)
+    others = rasterise(art.grid, seg[:, 2:], radii[2:])
+    mounted = rasterise(art.grid, seg[:, :2], radii[:2]) & ~others       # cells of the base and shoulder only
+    assert mounted.any()
+    moving = rasterise(art.grid, seg[:1, 4:5], radii[4:5])
+    for cells, ok in ((mounted, True), (moving, False)):
+        arrays = {k: v.copy() for k, v in art.arrays.items()}
+        arrays["table"] |= cells
+        for s in ("home", "dosing", "interaction"):
+            arrays[f"guard_aubo_{s}"] |= cells
+        g = ZoneGuard(art.grid, arrays, cell, art.meta)
+        for s in ("home", "dosing", "interaction"):
+            r = g.check_path("aubo", q, s)
+            assert r.ok == ok, (s, r.reason)
