@@ -123,7 +123,12 @@ def test_late_delta_gives_the_solvers_point_and_a_tip_event_replans(graph):
     assert plan.point_m == pytest.approx([0.0, sol.y_m, LINE.approach_z], abs=1e-9)
     assert plan.inputs["t1_s"] == pytest.approx(now + TM.photo_analysis)
     assert plan.predicted_delay_s > 5.0 and plan.saved_s > 0.05
-    pt = probe.points[-1]
+    # the point of this plan (a point of an earlier plan of the tube, made before the status landed, can come
+    # first: the fresh-clone run that failed here read that one)
+    def its_points():
+        return [q for q in probe.points if abs(payloads.stamp_to_s(q.header.stamp) - plan.t_meet_s) <= 1e-6]
+    assert probe.until(lambda: len(its_points()) > 0)
+    pt = its_points()[-1]
     assert pt.header.frame_id == "cell"
     assert payloads.stamp_to_s(pt.header.stamp) == pytest.approx(plan.t_meet_s, abs=1e-6)
     assert [pt.point.x, pt.point.y, pt.point.z] == pytest.approx(plan.point_m)
