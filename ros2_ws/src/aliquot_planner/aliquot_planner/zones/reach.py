@@ -170,6 +170,21 @@ def _admit(q, L, O, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, mode_mask
     return out & want & ~found
 
 
+@njit
+def _try_branches(px, py, pz, t5, phi, mode_mask, L, O, qlo, qhi, radii, thr2, delta, lo, shape, ctx, edt,
+                  ctx_bits, da, db, found, a, buf, q, witness, ci):
+    """Every IK branch of P at (θ5, φ): the bits they newly admit in modes mode_mask, ORed into found (the last
+    admitting configuration is the cell's witness)."""
+    for br in range(4):
+        if _try(px, py, pz, t5, phi, br, L, O, qlo, qhi, q):
+            nb = _admit(q, L, O, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, mode_mask, da, db, found, a, buf)
+            if nb:
+                found |= nb
+                for k in range(5):
+                    witness[ci, k] = q[k]
+    return found
+
+
 @njit(parallel=True)
 def _search(cells, L, O, qlo, qhi, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, da, db, lat5, latphi,
             reach2, n_threads, buf_len, init, off, rack_cone, out, witness):
@@ -219,14 +234,8 @@ def _search(cells, L, O, qlo, qhi, radii, thr2, delta, lo, shape, ctx, edt, ctx_
                     break
                 for s in range(2):
                     v = _HALF if s == 0 else -_HALF
-                    for br in range(4):
-                        if _try(px, py, pz, v + rack_cone[j, 0], v + rack_cone[j, 1], br, L, O, qlo, qhi, q):
-                            nb = _admit(q, L, O, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, 3, da, db, found,
-                                        a, buf)
-                            if nb:
-                                found |= nb
-                                for k in range(5):
-                                    witness[ci, k] = q[k]
+                    found = _try_branches(px, py, pz, v + rack_cone[j, 0], v + rack_cone[j, 1], 3, L, O, qlo, qhi, radii, thr2, delta, lo, shape,
+                                          ctx, edt, ctx_bits, da, db, found, a, buf, q, witness, ci)
             # tube (Eq. 17): θ5 = 0 with φ free, or φ ∈ {0, π} with θ5 free
             tube_all = (((1 << n_ctx) - 1) << (2 * n_ctx)) | ((1 << n_ctx) - 1)
             for fam in range(3):
@@ -240,14 +249,8 @@ def _search(cells, L, O, qlo, qhi, radii, thr2, delta, lo, shape, ctx, edt, ctx_
                         t5, phi = 0.0, latphi[i]
                     else:
                         t5, phi = lat5[i], (0.0 if fam == 1 else math.pi)
-                    for br in range(4):
-                        if _try(px, py, pz, t5, phi, br, L, O, qlo, qhi, q):
-                            nb = _admit(q, L, O, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, 5, da, db, found,
-                                        a, buf)
-                            if nb:
-                                found |= nb
-                                for k in range(5):
-                                    witness[ci, k] = q[k]
+                    found = _try_branches(px, py, pz, t5, phi, 5, L, O, qlo, qhi, radii, thr2, delta, lo, shape,
+                                          ctx, edt, ctx_bits, da, db, found, a, buf, q, witness, ci)
             # none: (θ5, φ) on the 2-D lattice
             none_all = (1 << n_ctx) - 1
             if (found & none_all) != none_all:
@@ -257,14 +260,8 @@ def _search(cells, L, O, qlo, qhi, radii, thr2, delta, lo, shape, ctx, edt, ctx_
                     for j in range(latphi.shape[0]):
                         if (found & none_all) == none_all:
                             break
-                        for br in range(4):
-                            if _try(px, py, pz, lat5[i], latphi[j], br, L, O, qlo, qhi, q):
-                                nb = _admit(q, L, O, radii, thr2, delta, lo, shape, ctx, edt, ctx_bits, 1, da, db,
-                                            found, a, buf)
-                                if nb:
-                                    found |= nb
-                                    for k in range(5):
-                                        witness[ci, k] = q[k]
+                        found = _try_branches(px, py, pz, lat5[i], latphi[j], 1, L, O, qlo, qhi, radii, thr2, delta, lo, shape,
+                                              ctx, edt, ctx_bits, da, db, found, a, buf, q, witness, ci)
             out[ci] = (found & ~imp) & full
 
 
