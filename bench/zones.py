@@ -100,7 +100,7 @@ def guard_timing(art: Path) -> None:
             pts.append(th)
     cases["delta/dosing"] = [th[0] + t * (th[1] - th[0]) for th in pts]
     # AUBO: 1 s moves of ~0.5 rad per joint around a free pose turned away from the delta
-    q0 = np.array([2.9, 0.9, -1.9, 0.0, 1.0, 0.0])
+    q0 = np.array([-2.4, 0.9, -1.9, 0.0, 1.0, 0.0])
     moves = []
     while len(moves) < 200:
         a = q0 + rng.uniform(-0.2, 0.2, 6)

@@ -15,25 +15,27 @@ delta:
   # 80 mm is the ball-joint spacing of delta robots of this size (GSK C4 photographs; ABB IRB 360 ~ 70 mm).
   parallelogram_width_h_m: 0.080
   # Drive-angle range. Not given in the paper; theta = 0 is a horizontal arm, positive is downward.
-  # Zones engineer: -57.3 deg (-1.0 rad) up puts the top of the workspace on the axis at z = -0.575 m, the
+  # Zones engineer: -57.3 deg (-1.0 rad) up puts the top of the workspace on the axis at z = -0.5675 m, the
   # paper's home P_h = (0, 0, -570 mm) (Eq. 26); +108.9 deg (1.9 rad) down lets the arm fold far enough
-  # that the rod cone below, not the drive, bounds the workspace's rim (as on the real robot).
+  # that the ball joints, not the drive, bound the workspace's rim (as on the real robot).
   joint_min_rad: -1.0
   joint_max_rad: 1.9
-  # Zones engineer: ball-joint cone of the rods (angle between a rod and the vertical; the platform stays
-  # horizontal, so this is the platform joints' deflection). Not in the paper; 45 deg is the usual
-  # rating of delta-robot ball joints, and with it the widest section of W_d lies low, at z ~ -1.08 m, with
-  # a radius of 0.65 m: Eqs. 23 and 25 then give O ~ (-0.31, 0, -1.08) m against the paper's (-0.25, 0,
-  # -1.13) m (40 deg gives (-0.36, -1.13), 48 deg (-0.26, -1.05)). Without a cone the rim lies at the top
-  # (x = 0.875 m at z = -0.55 m), which contradicts Eq. 25's table height.
-  rod_max_tilt_rad: 0.7854
+  # Ball-joint opening: the largest skew of a parallelogram, the angle between a rod and the plane normal to
+  # its ball studs' axis (B_i1 - B_i2). Not in the paper. The cups turn freely about the studs, so the rods'
+  # swing in the arm's plane is not limited; their sideways deflection is. Ratings of delta ball joints are
+  # 40-50 deg. 48 deg puts Eq. 23's x_O at -249 mm, the paper's -250 mm (45: -284, 46: -272, 47: -260,
+  # 50: -227), and the delta's reach in x is the same over a band of heights (~0.7 m from z = -0.6 to
+  # -1.04 m; the C4-1100 is rated for an 1100 mm working diameter). A 45 deg cone of the rods about the
+  # vertical (the model before) left 0.40 m^3 and 0.19 m of inscribed radius at z = -0.80 m, outside the
+  # paper's Figure 26 sites.
+  ball_joint_max_skew_rad: 0.8378
   # Dosing head below the platform centre P (its tip is the point that meets the tube), Fig. 1 item 3.
   tool_length_m: 0.150
   # Spherocylinder radii (Fig. 8), each the half-width of the part plus its clearance:
   link_radius_m:
     upper_arm: 0.045          # cast drive arm ~70 mm wide + 10 mm clearance
-    rod: 0.015                # carbon rods ~20 mm diameter + 10 mm clearance
-    platform: 0.060           # platform plate spans the C_i triangle (~55 mm circumradius)
+    rod: 0.020                # carbon rods ~20 mm diameter + 10 mm clearance
+    platform: 0.065           # platform plate spans the C_i triangle (~55 mm circumradius) + 10 mm clearance
     tool: 0.035               # dosing head body ~50 mm diameter + 10 mm clearance
   # Minimum distance between non-adjacent link axes for the link-intersection check (ref. [26]).
   min_link_clearance_m: 0.0
@@ -117,6 +119,12 @@ zones:
   # 25 mm position lattice points keeps its cells inside; the delta keeps in and the AUBO keeps out of the
   # same inflated zone, so any value is safe: larger admits more delta paths, smaller leaves the AUBO more.
   guard_margin_m: 0.02
+  # Scenario 2's delta positions keep their links out of the cells of the AUBO's first this-many links swept
+  # over theta1 (its pedestal: base and shoulder, which no joint but theta1 moves and every configuration
+  # holds somewhere on that sweep). 1 (the base alone) leaves the delta's zone free to hug the shoulder's
+  # sweep, where one cell shuts the AUBO out of a sector of theta1: Table 1's dosing column then fell 3-5 %
+  # at each halving of the position step (not converged). 2 converges within 0.7 %.
+  delta_keep_off_aubo_links: 2
   threads: 2                    # worker threads of the compiled AUBO enumeration
 
 layout:

@@ -22,21 +22,26 @@ delta_driver:
   state_rate_hz: 50.0
   link_timeout_s: 0.3          # the RTU line over a pty on a loaded 2-core box: 0.1 s x 2 tries timed out
   link_retries: 2
-# The layout the cell runs with. cell.yaml's Fig. 26 sites (photo point y = 0.5 m, tips and dosing at r ~ 0.5 m,
-# tube mouths at z = -0.95 m) lie outside the delta's admissible zone of the current zones build (rod tilt
-# <= 45 deg: r <= ~0.21-0.34 m, tip z in [-1.00, -0.76] m). Until cell.yaml's layout is revised, the demo and
-# the end-to-end test override it with this compact one (the zones hash does not cover `layout:`); with it the
-# offline plan check finds no refusal and no contact for all four strategies. Remove to use cell.yaml's.
+# The layout the cell runs with. cell.yaml's Fig. 26 sites are inside the delta's workspace (ball-joint skew
+# <= 48 deg: ~0.7 m of reach) but fail the offline plan check: their tube mouths (z = -0.92 / -0.95 m) leave the
+# AUBO's wrist inside the table's cells (the layer centred at z = -1.05 m) when it reaches into a rack, and the
+# robots touch. Until cell.yaml's layout is revised, the demo and the end-to-end test override it with this
+# compact one (the zones hash does not cover `layout:`); with it the offline plan check finds no refusal and no
+# contact for all four strategies. Remove to use cell.yaml's.
 layout_override:
-  # Fitted to the refined placement (O = (-286, 0, -1060) mm, table cells centred at z = -1.05 m) with the offline
-  # plan check (tests/test_cell_plan.py): every site 50 mm above the table layer's reach, the delta's sites
-  # inside its admissible radius at that height, the line of interaction 30 mm off the AUBO's base in x.
-  new_rack_m: [-0.35, 0.45, -0.87]
-  spent_rack_m: [-0.35, -0.40, -0.87]
-  photo_point_m: [0.03, 0.18, -0.85]
+  # Fitted to the refined placement (O = (-249, 0, -1042) mm, table cells centred at z = -1.05 m) with the offline
+  # plan check (tests/test_cell_plan.py): every site 50 mm above the table layer's reach; the racks within 0.44 m
+  # of the AUBO's base (its rack-to-rack swing, an arc about the base through +x, then clears the delta's tool
+  # at home); the photo point's line of interaction 0.3 m off the base in x (next to its base the AUBO finds
+  # no IK); the new-tip site far enough to +x and +y that the AUBO's upper arm, reaching into the new rack,
+  # passes the delta's rod 3a there (at (0.20, 0.05) it went 21 mm inside). Least gap between the robots
+  # 18.5 mm (the meeting in motion, rod 3a and the AUBO's forearm).
+  new_rack_m: [-0.37, 0.42, -0.87]
+  spent_rack_m: [-0.37, -0.37, -0.87]
+  photo_point_m: [0.067, 0.20, -0.85]
   interaction_direction: [0.0, -1.0, 0.0]
   interaction_segment_length_m: 0.40
-  new_tips_m: [0.12, 0.10, -0.85]
-  used_tips_m: [0.17, -0.04, -0.85]
-  small_tubes_m: [0.13, -0.10, -0.85]
+  new_tips_m: [0.24, 0.13, -0.85]
+  used_tips_m: [0.25, -0.04, -0.85]
+  small_tubes_m: [0.21, -0.10, -0.85]
   delta_approach_z_m: -0.80

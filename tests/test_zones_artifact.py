@@ -119,8 +119,10 @@ def test_guard_aubo_keep_out(guard, cell, art):
     r = guard.check_path("aubo", q_in, "home")
     assert not r.ok and r.link in ak.LINK_NAMES
     assert art.arrays["guard_aubo_home"][tuple(np.subtract(r.cell, art.grid.lo))]
-    # folded up, turned away from the delta: free in every scenario
-    q_away = np.array([[2.9, 1.0, -1.7, 0.0, 1.0, 0.0], [2.6, 1.0, -1.7, 0.2, 1.0, 0.0]])
+    # folded up, turned away from the delta (its shoulder offset toward -x, the forearm over the -y side of the
+    # base): free in every scenario. In dosing only theta1 in about [-2.9, -2.2] rad is free for this pose: the
+    # delta's zone there holds its -x chain's arm and rods, which hang over the AUBO's side in every position.
+    q_away = np.array([[-2.3, 1.0, -1.7, 0.0, 1.0, 0.0], [-2.6, 1.0, -1.7, 0.2, 1.0, 0.0]])
     for s in ("home", "dosing", "interaction"):
         assert guard.check_path("aubo", q_away, s).ok, s
     # a rack must be carried flange-down (Eq. 16)
@@ -164,7 +166,7 @@ def test_guard_refuses_a_stale_or_missing_artifact(zones_dir, cell, tmp_path):
 def test_guard_time_per_motion(guard, cell):
     """A 1 s motion of each robot (as the drivers send them) is checked; timing is printed by bench/zones.py."""
     t = np.linspace(0, 1, 50)[:, None]
-    qa = np.array([2.9, 1.0, -1.7, 0.0, 1.0, 0.0]) + t * np.array([-0.3, 0.0, 0.0, 0.2, 0.0, 0.0])  # as q_away
+    qa = np.array([-2.3, 1.0, -1.7, 0.0, 1.0, 0.0]) + t * np.array([-0.3, 0.0, 0.0, 0.2, 0.0, 0.0])  # as q_away
     r = guard.check_path("aubo", qa, "dosing")
     assert r.ok and 2 <= r.n_samples <= 50   # thinned to what keeps the δ/2 bound
 
@@ -194,7 +196,7 @@ def test_refined_placement_is_lattice_free_and_keeps_the_dosing_workspace(tmp_pa
     _, _, meta = build(load_cell_config(p), None, progress=False)
     assert meta["placement_O_m"] == meta["placement_refined"]["placement_O_m"]
     assert meta["placement_O_m"] != meta["placement_lattice"]["placement_O_m"]
-    assert meta["delta_positions"]["dosing_dropped_at_aubo_base"] > 0
+    assert meta["delta_positions"]["dosing_dropped_at_aubo_mount"] > 0
     v = meta["volumes_m3"]["aubo"]
     for mode in ("none", "rack", "tube"):
         assert 0.6 * PAPER_TABLE1[mode]["dosing"] < v[mode]["dosing"] < 1.4 * PAPER_TABLE1[mode]["dosing"]
@@ -206,7 +208,7 @@ def test_guard_exempts_the_fixed_height_base_and_shoulder_from_the_table(art, ce
     # table's cells where the base and the shoulder are: the guard still passes the arm, and refuses it when
     # the same cells hold a link that moves (the forearm's).
     from aliquot_planner.zones.spherocylinder import rasterise
-    q = np.array([[2.9, 1.0, -1.7, 0.0, 1.0, 0.0], [2.6, 1.0, -1.7, 0.2, 1.0, 0.0]])
+    q = np.array([[-2.3, 1.0, -1.7, 0.0, 1.0, 0.0], [-2.6, 1.0, -1.7, 0.2, 1.0, 0.0]])
     O = np.array(art.meta["placement_O_m"])
     dense = q[0] + np.linspace(0.0, 1.0, 200)[:, None] * (q[1] - q[0])    # every sample the guard may check
     seg, radii = ak.link_segments(dense, cell.aubo, O)
@@ -223,3 +225,23 @@ def test_guard_exempts_the_fixed_height_base_and_shoulder_from_the_table(art, ce
         for s in ("home", "dosing", "interaction"):
             r = g.check_path("aubo", q, s)
             assert r.ok == ok, (s, r.reason)
+
+
+def test_the_delta_keeps_off_the_aubo_pedestal_in_the_dosing_scenario(art, cell):
+    # The AUBO's base and shoulder, swept over theta1, hold no cell of the delta's dosing zone: not Table 1's,
+    # not the guard's (inflated) one. A delta cell there shut the AUBO out of a sector of theta1, and the
+    # dosing column of Table 1 then did not converge in the position step.
+    from aliquot_planner.zones.build import mounted_sweep_cells
+    pedestal = mounted_sweep_cells(art.grid, cell.aubo, np.array(art.meta["placement_O_m"]), serial.MOUNTED_LINKS)
+    assert pedestal.sum() > 20
+    a = art.arrays
+    assert not (pedestal & a["delta_dosing_B"]).any()
+    assert not (pedestal & a["guard_delta_dosing"]).any()
+    assert not (pedestal & a["guard_aubo_dosing"] & ~a["table"]).any()
+    # and the guard passes the mounted links at every theta1 in the dosing scenario (the rest of the arm up)
+    g = ZoneGuard(art.grid, {**a, "guard_aubo_dosing": a["guard_aubo_dosing"] & pedestal}, cell, art.meta)
+    for t1 in np.linspace(cell.aubo.joint_min[0], cell.aubo.joint_max[0], 37):
+        q = np.array([[t1, 1.3, 0.0, 0.0, 0.0, 0.0]])
+        assert g.check_path("aubo", q, "dosing").ok, t1
+    # the delta's dosing positions that reach into the pedestal were dropped (there are such positions)
+    assert art.meta["delta_positions"]["dosing_dropped_at_aubo_mount"] > 0

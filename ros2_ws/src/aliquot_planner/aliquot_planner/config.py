@@ -55,7 +55,7 @@ class DeltaGeometry:
     joint_max: float = 1.658
     tool_length: float = 0.150
     link_radius: dict[str, float] = field(
-        default_factory=lambda: {"upper_arm": 0.045, "rod": 0.015, "platform": 0.06, "tool": 0.035}
+        default_factory=lambda: {"upper_arm": 0.045, "rod": 0.020, "platform": 0.065, "tool": 0.035}
     )
     min_link_clearance: float = 0.0
 

@@ -8,7 +8,7 @@ from aliquot_planner.kinematics import aubo as ak
 from aliquot_planner.zones import extremes, workspace
 
 CELL = load_cell_config()
-TILT = CELL.section("delta").get("rod_max_tilt_rad")
+TILT = CELL.section("delta").get("ball_joint_max_skew_rad")
 
 
 @pytest.fixture(scope="module")
@@ -24,11 +24,25 @@ def test_delta_extremes_do_not_depend_on_the_lattice_step(refined):
     (p50, e50), (p25, e25) = refined[0.05], refined[0.025]
     # the 50 mm lattice misses the extreme by up to a step; the refined values agree to a few mm
     assert abs(e50.x_max - e25.x_max) < 1e-3 and abs(e50.z_top - e25.z_top) < 1e-4
-    assert abs(e50.z_at_x_max - e25.z_at_x_max) < 5e-3
+    # the table's height (Eq. 25, the bottom of the widest band) too; z_at_x_max, one point of a flat band of
+    # heights, is not asked to agree
+    assert abs(e50.z_widest_low - e25.z_widest_low) < 2e-3
     for p, e in ((p50, e50), (p25, e25)):
         assert e.x_max >= p[:, 0].max() - 1e-12
         axis = p[(np.abs(p[:, 0]) < 1e-9) & (np.abs(p[:, 1]) < 1e-9)]
         assert e.z_top >= axis[:, 2].max() - 1e-12
+
+
+def test_the_table_height_is_the_bottom_of_the_widest_band(refined):
+    # just above z_widest_low some section still reaches x_max - 1 mm; 2 mm below it none does (over all y)
+    _, e = refined[0.025]
+    ys = np.linspace(-0.5, 0.5, 801)
+
+    def reaches(z):
+        pts = np.stack([np.full(len(ys), e.x_max - 1e-3), ys, np.full(len(ys), z)], -1)
+        return bool(workspace.delta_admissible(pts, CELL.delta, TILT)[0].any())
+    assert reaches(e.z_widest_low + 2e-4) and not reaches(e.z_widest_low - 2e-3)
+    assert e.z_widest_low <= e.z_at_x_max + 1e-9
 
 
 def test_the_refined_home_is_on_the_axis_boundary(refined):

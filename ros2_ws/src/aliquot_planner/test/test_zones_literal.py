@@ -29,7 +29,7 @@ def _cells(grid: Grid, mask: np.ndarray) -> set:
 
 def test_fig9_delta_matches_literal(cell):
     g = cell.delta
-    tilt = cell.section("delta").get("rod_max_tilt_rad")
+    tilt = cell.section("delta").get("ball_joint_max_skew_rad")
     A = workspace.delta_position_grid(g, 0.1)
     A = A[(A[:, 0] > 0.15) & (A[:, 1] > 0.05) & (A[:, 2] < -0.7)]   # a reduced set A
     delta = 0.05
@@ -98,7 +98,7 @@ def test_fast_zone_is_conservative_for_admitted_delta_positions(cell):
     g = cell.delta
     A = workspace.delta_position_grid(g, 0.05)
     ds = workspace.delta_set(A[rng.choice(len(A), 60000, replace=False)], g,
-                             cell.section("delta").get("rod_max_tilt_rad"))
+                             cell.section("delta").get("ball_joint_max_skew_rad"))
     delta = 0.05
     grid = Grid.covering(ds.seg.reshape(-1, 3).min(0) - 0.2, ds.seg.reshape(-1, 3).max(0) + 0.2, delta)
     B = rasterise(grid, ds.seg, ds.radii)

@@ -52,7 +52,7 @@ def _intersect(seg, radii, pairs, clearance):
     return bool(np.any(d < radii[i] + radii[j] + clearance))
 
 
-def fig9_delta(A, g, delta, rod_max_tilt=None):
+def fig9_delta(A, g, delta, max_skew=None):
     """Fig. 9 for the delta: (W, B) as sets of cells for end-effector positions A (N, 3)."""
     th_ref, _ = dk.ik(DELTA_REFERENCE_P, g)
     ref_sign = dk.jacobian_det_sign(th_ref, DELTA_REFERENCE_P, g)
@@ -68,10 +68,14 @@ def fig9_delta(A, g, delta, rod_max_tilt=None):
         seg, radii = dk.link_segments(theta, p, g)
         if _intersect(seg, radii, DELTA_PAIRS, g.min_link_clearance):
             continue
-        if rod_max_tilt is not None:
-            rods = seg[3:9, 1] - seg[3:9, 0]
-            tilt = np.arccos(np.abs(rods[:, 2]) / np.linalg.norm(rods, axis=1)).max()
-            if tilt > rod_max_tilt:
+        if max_skew is not None:   # each parallelogram's rod against its studs' axis t_i = (B_i1 - B_i2) / h
+            skews = []
+            for i in range(3):
+                t_i = (seg[3 + 2 * i, 0] - seg[4 + 2 * i, 0]) / g.h
+                for k in (3 + 2 * i, 4 + 2 * i):
+                    rod = seg[k, 1] - seg[k, 0]
+                    skews.append(math.asin(min(1.0, abs(float(rod @ t_i)) / float(np.linalg.norm(rod)))))
+            if max(skews) > max_skew:
                 continue
         W.add(eq18(p, delta))
         for j in range(len(radii)):

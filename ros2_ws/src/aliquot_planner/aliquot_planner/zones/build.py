@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from aliquot_planner.config import CellConfig
+from aliquot_planner.config import AuboGeometry, CellConfig
 from aliquot_planner.kinematics import aubo as aubo_kin
 from aliquot_planner.kinematics import delta as dk
 from aliquot_planner.zones import artifact, extremes, placement, serial, workspace
@@ -50,11 +50,12 @@ def zone_params(cell: CellConfig, delta_m: float | None = None) -> dict[str, Any
         "aubo_workspace_membership": str(z.get("aubo_workspace_membership", "touch")),
         "home_tolerance_m": float(z.get("home_tolerance_m", 0.01)),
         "guard_margin_m": float(z.get("guard_margin_m", 0.02)),
-        "rod_max_tilt_rad": d.get("rod_max_tilt_rad"),
+        "delta_keep_off_aubo_links": int(z.get("delta_keep_off_aubo_links", serial.MOUNTED_LINKS)),
+        "ball_joint_max_skew_rad": d.get("ball_joint_max_skew_rad"),
         "threads": int(z.get("threads", 2)),
     }
-    if p["rod_max_tilt_rad"] is not None:
-        p["rod_max_tilt_rad"] = float(p["rod_max_tilt_rad"])
+    if p["ball_joint_max_skew_rad"] is not None:
+        p["ball_joint_max_skew_rad"] = float(p["ball_joint_max_skew_rad"])
     if p["placement"] not in ("lattice", "refined"):
         raise ValueError(f"zones.placement must be 'lattice' or 'refined', got {p['placement']!r}")
     if p["aubo_workspace_membership"] not in ("centre", "touch"):
@@ -62,6 +63,8 @@ def zone_params(cell: CellConfig, delta_m: float | None = None) -> dict[str, Any
                          f"got {p['aubo_workspace_membership']!r}")
     if p["aubo_rack_cone_ring"] < 0:
         raise ValueError(f"zones.aubo_rack_cone_ring must be >= 0, got {p['aubo_rack_cone_ring']}")
+    if not 0 <= p["delta_keep_off_aubo_links"] <= 8:
+        raise ValueError(f"zones.delta_keep_off_aubo_links must be 0..8, got {p['delta_keep_off_aubo_links']}")
     if p["aubo_redundancy_coarse_factor"] < 1:
         raise ValueError(f"zones.aubo_redundancy_coarse_factor must be >= 1, got {p['aubo_redundancy_coarse_factor']}")
     for k in ("delta_m", "delta_position_step_m", "aubo_joint_step_rad", "aubo_tube_step_rad",
@@ -102,6 +105,24 @@ def lattice_link_margin(ds: workspace.DeltaSet, cell: CellConfig, step: float, n
     return float(1.25 * np.nanmax(np.where(ok, d, np.nan)))
 
 
+def mounted_sweep_cells(grid: Grid, g: AuboGeometry, O: np.ndarray, n_links: int,
+                        step: float = math.radians(1.0)) -> np.ndarray:
+    """Cells of the AUBO's first n_links links (base, shoulder) over θ1's whole range: its pedestal.
+
+    The delta's dosing positions must keep their links out of these. The base and the shoulder stand at
+    heights no joint changes and every configuration holds them somewhere on this sweep, so a delta link in
+    it shuts the AUBO out of a whole sector of θ1. Keeping the delta off the base alone (n_links = 1) left
+    its zone free to hug the shoulder's sweep: each halving of the position step then added a cell or two
+    there and took 3-5 % off Table 1's dosing column (not converged).
+    """
+    if n_links == 0:
+        return grid.empty()
+    q = np.zeros((int(np.ceil((g.joint_max[0] - g.joint_min[0]) / step)) + 1, 6))
+    q[:, 0] = np.linspace(g.joint_min[0], g.joint_max[0], len(q))
+    seg, r = aubo_kin.link_segments(q, g, O)
+    return rasterise(grid, seg[:, :n_links], r[:n_links])
+
+
 def _aubo_reach_bound(cell: CellConfig) -> float:
     """Upper bound [m] on the distance of any AUBO link point from the shoulder D (triangle inequality)."""
     g = cell.aubo
@@ -131,7 +152,7 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     t0 = time.perf_counter()
     A = workspace.delta_position_grid(cell.delta, prm["delta_position_step_m"])
     with Progress("delta workspace", 1, progress) as bar:
-        ds = workspace.delta_set(A, cell.delta, prm["rod_max_tilt_rad"])
+        ds = workspace.delta_set(A, cell.delta, prm["ball_joint_max_skew_rad"])
         bar.update()
     timings["delta_workspace_s"] = time.perf_counter() - t0
 
@@ -147,8 +168,8 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     # Eqs. 23-26 take extremes of the lattices; refined off them (extremes.py) O and P_h do not move with the
     # position step or the joint step (the lattice values stay in zones.json as placement_lattice)
     xr_ref = extremes.aubo_x_range(cell.aubo, (float(xr_lat[0]), float(xr_lat[1])))
-    ex = extremes.delta_extremes(ds.p, cell.delta, prm["delta_position_step_m"], prm["rod_max_tilt_rad"])
-    O_ref = placement.aubo_base_from(ex.x_max, ex.z_at_x_max, xr_ref)
+    ex = extremes.delta_extremes(ds.p, cell.delta, prm["delta_position_step_m"], prm["ball_joint_max_skew_rad"])
+    O_ref = placement.aubo_base_from(ex.x_max, ex.z_widest_low, xr_ref)
     if prm["placement"] == "refined":
         O, P_h, xr = O_ref, np.array([0.0, 0.0, ex.z_top]), xr_ref
     else:   # "lattice": the extremes of the lattices, as Eqs. 23-26 print them
@@ -172,17 +193,15 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     with Progress("delta zones", 3, progress) as bar:
         delta_W = workspace.workspace_cells(grid, ds.p)
         bar.update()
-        # Scenario 2: A = W_d ∩ {x > 0}, less the positions whose links reach into the AUBO's base link (O to D,
-        # fixed in every scenario: Fig. 11 with C = those cells). The rods of the lowest x > 0 positions cross
-        # the base at Eq. 25's height; left in, they make every dosing configuration of the AUBO impossible.
-        base_seg, base_r = aubo_kin.link_segments(np.zeros(6), cell.aubo, O)
-        aubo_base_cells = rasterise(grid, base_seg[None, :1], base_r[:1])
-        dos = ds.p[:, 0] > 0.0
+        # Scenario 2: A = W_d ∩ {x ≥ 0} (workspace.dosing_side), less the positions whose links reach into the
+        # cells of the AUBO's mounted links swept over θ1 (Fig. 11 with C = those cells; see mounted_sweep_cells)
+        keep_off = mounted_sweep_cells(grid, cell.aubo, O, prm["delta_keep_off_aubo_links"])
+        dos = workspace.dosing_side(ds.p)
         clear_of_base = np.ones(len(ds.p), bool)
-        clear_of_base[dos], _ = workspace.zone_fig11(grid, ds.seg[dos], ds.radii, aubo_base_cells)
+        # Fig. 11's B is the Fig. 9 zone of the admitted positions: the dosing zone comes with the filter
+        clear_of_base[dos], delta_dosing_B = workspace.zone_fig11(grid, ds.seg[dos], ds.radii, keep_off)
         dos &= clear_of_base
         delta_dosing_W = workspace.workspace_cells(grid, ds.p[dos])
-        delta_dosing_B = workspace.zone_fig9(grid, ds.seg[dos], ds.radii)
         # the zone of a union of positions is the union of their zones: the dosing ones are not rasterised twice
         delta_B = delta_dosing_B | workspace.zone_fig9(grid, ds.seg[~dos], ds.radii)
         bar.update()
@@ -208,9 +227,12 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     t0 = time.perf_counter()
     eps = prm["guard_margin_m"]
     lattice_margin = lattice_link_margin(ds, cell, prm["delta_position_step_m"])
-    usable, _ = workspace.zone_fig11(grid, ds.seg, ds.radii + eps, table)
-    guard_delta_dosing = rasterise(grid, ds.seg[usable & dos], ds.radii + eps)
-    guard_delta_all = guard_delta_dosing | rasterise(grid, ds.seg[usable & ~dos], ds.radii + eps)
+    usable = np.zeros(len(ds.p), bool)
+    # the dosing positions keep their inflated links off the AUBO's pedestal too: the AUBO's shoulder, where
+    # no joint but θ1 can move it, is then never refused in the dosing scenario
+    usable[dos], guard_delta_dosing = workspace.zone_fig11(grid, ds.seg[dos], ds.radii + eps, table | keep_off)
+    usable[~dos], guard_delta_rest = workspace.zone_fig11(grid, ds.seg[~dos], ds.radii + eps, table)
+    guard_delta_all = guard_delta_dosing | guard_delta_rest
     timings["guard_zones_s"] = time.perf_counter() - t0
 
     # 4.5 the AUBO given (delta zone ∪ table), every mode and context in one pass
@@ -308,11 +330,13 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
                               "aubo_x_range_at_O0_m": [float(xr_lat[0]), float(xr_lat[1])]},
         "placement_refined": {"placement_O_m": O_ref.tolist(), "home_m": [0.0, 0.0, ex.z_top],
                               "aubo_x_range_at_O0_m": [float(xr_ref[0]), float(xr_ref[1])]},
-        "delta_extremes_m": {"x_max": ex.x_max, "z_at_x_max": ex.z_at_x_max, "z_top": ex.z_top},
+        "delta_extremes_m": {"x_max": ex.x_max, "z_at_x_max": ex.z_at_x_max, "z_top": ex.z_top,
+                             "z_widest_low": ex.z_widest_low},
         "guard_link_margin_m": eps,
         "lattice_link_motion_m": lattice_margin,
         "delta_positions": {"lattice": int(len(A)), "admissible": int(len(ds.p)), "clear_of_table": int(usable.sum()),
-                            "dosing": int(dos.sum()), "dosing_dropped_at_aubo_base": int(((ds.p[:, 0] > 0.0) & ~clear_of_base).sum()),
+                            "dosing": int(dos.sum()),
+                            "dosing_dropped_at_aubo_mount": int((workspace.dosing_side(ds.p) & ~clear_of_base).sum()),
                             "home_samples": int(len(home_p))},
         "timings_s": timings,
         "paper": {"table1_m3": PAPER_TABLE1, "reduction_pct": PAPER_REDUCTION_PCT,

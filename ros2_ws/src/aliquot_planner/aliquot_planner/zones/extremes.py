@@ -22,11 +22,13 @@ from aliquot_planner.zones.serial import AUBO_PAIRS
 @dataclass(frozen=True)
 class DeltaExtremes:
     """x_max: the largest admissible platform x [m] (over all y); z_at_x_max: its height [m]; z_top: the highest
-    admissible point of the axis x = y = 0 [m]."""
+    admissible point of the axis x = y = 0 [m]; z_widest_low: the lowest height whose section still reaches
+    x_max (within the band tolerance) [m], where Eq. 25 puts the table."""
 
     x_max: float
     z_at_x_max: float
     z_top: float
+    z_widest_low: float
 
 
 def _ok(p: np.ndarray, g: DeltaGeometry, tilt: float | None) -> np.ndarray:
@@ -66,14 +68,15 @@ def _column_max(y: np.ndarray, z: np.ndarray, x_lo: float, x_hi: float, h: float
     return a
 
 
-def delta_extremes(p_lattice: np.ndarray, g: DeltaGeometry, step: float, rod_max_tilt: float | None,
-                   tol: float = 1e-5) -> DeltaExtremes:
+def delta_extremes(p_lattice: np.ndarray, g: DeltaGeometry, step: float, max_skew: float | None,
+                   tol: float = 1e-5, band_tol: float = 1e-3) -> DeltaExtremes:
     """Refine the lattice's extremes (admissible points p_lattice (N, 3), lattice step `step`).
 
     x_max: the largest admissible x over (y, z) columns around the lattice's widest points, searched on
-    nested column grids of 5, 1 and 0.2 mm (the extreme of this delta is a ridge off the plane y = 0 where
-    the rod-tilt cone meets a drive limit, so no smooth optimiser applies); the boundary in x is bisected in
-    every column. z_top: the axis boundary above the lattice's top, bisected.
+    nested column grids of 20, 4, 0.8 and 0.2 mm (the extreme can be a ridge off the plane y = 0 where the
+    ball-joint limit meets a drive limit, or a flat band of heights, so no smooth optimiser applies); the boundary in x is bisected in
+    every column. z_top: the axis boundary above the lattice's top, bisected. z_widest_low: the bottom of the
+    band of heights whose sections reach within band_tol [m] of x_max (_widest_band_bottom).
     """
     p = np.asarray(p_lattice, float)
     x_lat = float(p[:, 0].max())
@@ -83,12 +86,13 @@ def delta_extremes(p_lattice: np.ndarray, g: DeltaGeometry, step: float, rod_max
     x_hi = x_lat + 2 * step      # the true extreme lies within one lattice step beyond the lattice's
     best_x, best_y, best_z = -math.inf, 0.0, 0.0
     span_y, span_z, cy, cz = (yhi - ylo) / 2, (zhi - zlo) / 2, (yhi + ylo) / 2, (zhi + zlo) / 2
-    for hc in (5e-3, 1e-3, 2e-4):
+    grids = (2e-2, 4e-3, 8e-4, 2e-4)
+    for hc in grids:
         ny, nz = int(math.ceil(span_y / hc)), int(math.ceil(span_z / hc))
         Y, Z = np.meshgrid(cy + np.arange(-ny, ny + 1) * hc, cz + np.arange(-nz, nz + 1) * hc, indexing="ij")
         y, z = Y.ravel(), Z.ravel()
-        lo = x_lat - step if hc == 5e-3 else best_x - 4 * hc - 2e-3
-        xm = _column_max(y, z, lo, x_hi, max(hc / 2, 2.5e-4), g, rod_max_tilt, tol)
+        lo = x_lat - step if hc == grids[0] else best_x - 4 * hc - 2e-3
+        xm = _column_max(y, z, lo, x_hi, max(hc / 2, 2.5e-4), g, max_skew, tol)
         i = int(np.argmax(xm))
         if xm[i] > best_x:
             best_x, best_y, best_z = float(xm[i]), float(y[i]), float(z[i])
@@ -96,14 +100,41 @@ def delta_extremes(p_lattice: np.ndarray, g: DeltaGeometry, step: float, rod_max
     if not math.isfinite(best_x):
         raise ValueError("no admissible point next to the lattice's widest points")
     x_star, z_star = best_x, best_z
+    z_low = _widest_band_bottom(x_star, np.arange(ylo, yhi + 1e-9, 2.5e-3), z_star, g, max_skew, band_tol)
 
     axis = p[(np.abs(p[:, 0]) <= 1e-9) & (np.abs(p[:, 1]) <= 1e-9)]
     if len(axis) == 0:
         raise ValueError("no admissible lattice point on the axis x = y = 0")
     z_t = float(axis[:, 2].max())
-    on_axis = lambda z: bool(_ok(np.array([0.0, 0.0, z]), g, rod_max_tilt)[0])  # noqa: E731
+    on_axis = lambda z: bool(_ok(np.array([0.0, 0.0, z]), g, max_skew)[0])  # noqa: E731
     z_top = z_t if on_axis(z_t + step) else _bisect_up(on_axis, z_t, z_t + step, tol)
-    return DeltaExtremes(float(x_star), float(z_star), float(z_top))
+    return DeltaExtremes(float(x_star), float(z_star), float(z_top), float(z_low))
+
+
+def _widest_band_bottom(x_star: float, ys: np.ndarray, z_star: float, g: DeltaGeometry, max_skew: float | None,
+                        band_tol: float) -> float:
+    """The lowest z [m] below z_star down to which every section reaches x ≥ x_star - band_tol (for some y
+    of ys).
+
+    Why: Eq. 25 puts the table at the height of the delta's widest section. Where the ball-joint limit, not
+    the height, bounds the reach, the widest section is a band of heights; the table goes at its bottom, so
+    the whole widest part stays above it."""
+    target = x_star - band_tol
+
+    def reaches(z: float) -> bool:   # some point of the section at x = x_max - band_tol is admissible
+        return bool(_ok(np.stack([np.full(len(ys), target), ys, np.full(len(ys), z)], -1), g, max_skew).any())
+
+    z, h = z_star, 5e-3
+    while reaches(z - h) and z - h > z_star - 1.0:
+        z -= h
+    lo, hi = z - h, z        # reaches(hi), not reaches(lo)
+    while hi - lo > 2e-4:
+        m = 0.5 * (lo + hi)
+        if reaches(m):
+            hi = m
+        else:
+            lo = m
+    return hi
 
 
 def _aubo_admissible(q: np.ndarray, g: AuboGeometry) -> bool:

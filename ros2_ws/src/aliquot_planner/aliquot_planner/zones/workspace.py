@@ -52,6 +52,16 @@ def delta_position_grid(g: DeltaGeometry, step: float) -> np.ndarray:
     return p[p[:, 0] ** 2 + p[:, 1] ** 2 <= reach * reach + 1e-12]
 
 
+def dosing_side(p: np.ndarray) -> np.ndarray:
+    """Scenario 2's positions (x > 0, Section 4) of p (N, 3) [m], closed: x ≥ 0, mask (N,).
+
+    The zone of the open half-space is the zone of its closure (the cells are closed sets), and only the
+    closure is sampled the same by every lattice: with x > 0 the first layer sits at x = step, so halving
+    the step moved the zone's face toward the AUBO by step/2 and the dosing entries by 11-20 %.
+    """
+    return np.asarray(p, float).reshape(-1, 3)[:, 0] >= 0.0
+
+
 @dataclass
 class DeltaSet:
     """Admissible delta positions: p (N, 3), drive angles theta (N, 3), link axes seg (N, 13, 2, 3), radii (13,)."""
@@ -62,20 +72,26 @@ class DeltaSet:
     radii: np.ndarray
 
 
-def rod_tilt(seg: np.ndarray) -> np.ndarray:
-    """Largest angle [rad] between a rod and the vertical (the platform's ball-joint cone), (...,)."""
-    rods = seg[..., 3:9, 1, :] - seg[..., 3:9, 0, :]
-    cos_t = np.abs(rods[..., 2]) / np.linalg.norm(rods, axis=-1)
-    return np.arccos(np.clip(cos_t, -1.0, 1.0)).max(-1)
+def parallelogram_skew(seg: np.ndarray) -> np.ndarray:
+    """Largest skew [rad] of the three parallelograms, (...,): the angle between a rod and the plane normal to
+    its ball studs' axis t_i (B_i1 - B_i2 = h t_i). The ball cups turn freely about the studs (the parallelogram
+    swinging in the arm's plane); what their opening limits is this deflection, the same at both ends."""
+    out = np.zeros(seg.shape[:-3])
+    for a, b in ((3, 4), (5, 6), (7, 8)):
+        t = seg[..., a, 0, :] - seg[..., b, 0, :]
+        rod = seg[..., a, 1, :] - seg[..., a, 0, :]
+        s = np.abs((rod * t).sum(-1)) / (np.linalg.norm(rod, axis=-1) * np.linalg.norm(t, axis=-1))
+        out = np.maximum(out, np.arcsin(np.clip(s, 0.0, 1.0)))
+    return out
 
 
-def delta_admissible(p: np.ndarray, g: DeltaGeometry, rod_max_tilt: float | None = None,
+def delta_admissible(p: np.ndarray, g: DeltaGeometry, max_skew: float | None = None,
                      chunk: int = 200_000) -> tuple[np.ndarray, np.ndarray]:
     """Fig. 9's metrics for delta positions p (N, 3): (mask (N,), theta (N, 3)).
 
     A position is admissible when every radicand of Eq. 1 is ≥ 0 (reachable), the drive angles lie in the
-    joint limits, the Jacobian sign equals the reference pose's (no singularity, Section 3), no rod leans
-    more than rod_max_tilt [rad] from the vertical (ball-joint cone; None = no limit) and no pair in
+    joint limits, the Jacobian sign equals the reference pose's (no singularity, Section 3), no
+    parallelogram skews more than max_skew [rad] (the ball joints' opening; None = no limit) and no pair in
     DELTA_PAIRS is closer than r_i + r_j + min_link_clearance (ref. [26]).
     """
     p = np.asarray(p, float).reshape(-1, 3)
@@ -93,8 +109,8 @@ def delta_admissible(p: np.ndarray, g: DeltaGeometry, rod_max_tilt: float | None
             idx = idx[sgn == ref_sign]
         if idx.size:
             seg, radii = dk.link_segments(th[idx], pc[idx], g)
-            if rod_max_tilt is not None:   # the cheap filter first: it keeps ~1 in 5 for the pairwise test
-                keep = rod_tilt(seg) <= rod_max_tilt
+            if max_skew is not None:   # the cheap filter first, before the pairwise test
+                keep = parallelogram_skew(seg) <= max_skew
                 idx, seg = idx[keep], seg[keep]
             keep = ~links_intersect(seg, radii, DELTA_PAIRS, g.min_link_clearance)
             idx = idx[keep]
@@ -103,9 +119,9 @@ def delta_admissible(p: np.ndarray, g: DeltaGeometry, rod_max_tilt: float | None
     return mask, theta
 
 
-def delta_set(p: np.ndarray, g: DeltaGeometry, rod_max_tilt: float | None = None) -> DeltaSet:
+def delta_set(p: np.ndarray, g: DeltaGeometry, max_skew: float | None = None) -> DeltaSet:
     """The admissible subset of positions p with their link axes."""
-    mask, theta = delta_admissible(p, g, rod_max_tilt)
+    mask, theta = delta_admissible(p, g, max_skew)
     pa, tha = p[mask], theta[mask]
     seg, radii = dk.link_segments(tha, pa, g)
     return DeltaSet(pa, tha, np.ascontiguousarray(seg), radii)
