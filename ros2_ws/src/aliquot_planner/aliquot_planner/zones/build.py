@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -105,6 +106,15 @@ def lattice_link_margin(ds: workspace.DeltaSet, cell: CellConfig, step: float, n
     return float(1.25 * np.nanmax(np.where(ok, d, np.nan)))
 
 
+def _concurrently(threads: int, *calls: tuple) -> list:
+    """Results of calls (fn, *args), run on up to `threads` threads (the compiled kernels release the GIL)."""
+    if threads <= 1 or len(calls) == 1:
+        return [fn(*args) for fn, *args in calls]
+    with ThreadPoolExecutor(max_workers=min(threads, len(calls))) as pool:
+        futures = [pool.submit(fn, *args) for fn, *args in calls]
+        return [f.result() for f in futures]
+
+
 def mounted_sweep_cells(grid: Grid, g: AuboGeometry, O: np.ndarray, n_links: int,
                         step: float = math.radians(1.0)) -> np.ndarray:
     """Cells of the AUBO's first n_links links (base, shoulder) over θ1's whole range: its pedestal.
@@ -196,14 +206,16 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
         # Scenario 2: A = W_d ∩ {x ≥ 0} (workspace.dosing_side), less the positions whose links reach into the
         # cells of the AUBO's mounted links swept over θ1 (Fig. 11 with C = those cells; see mounted_sweep_cells)
         keep_off = mounted_sweep_cells(grid, cell.aubo, O, prm["delta_keep_off_aubo_links"])
-        dos = workspace.dosing_side(ds.p)
+        side = workspace.dosing_side(ds.p)
         clear_of_base = np.ones(len(ds.p), bool)
-        # Fig. 11's B is the Fig. 9 zone of the admitted positions: the dosing zone comes with the filter
-        clear_of_base[dos], delta_dosing_B = workspace.zone_fig11(grid, ds.seg[dos], ds.radii, keep_off)
-        dos &= clear_of_base
+        # Fig. 11's B is the Fig. 9 zone of the admitted positions: the dosing zone comes with the filter. The
+        # zone of a union of positions is the union of their zones, so each position is rasterised once.
+        (clear_of_base[side], delta_dosing_B), rest_B = _concurrently(
+            prm["threads"], (workspace.zone_fig11, grid, ds.seg[side], ds.radii, keep_off),
+            (workspace.zone_fig9, grid, ds.seg[~side], ds.radii))
+        dos = side & clear_of_base
         delta_dosing_W = workspace.workspace_cells(grid, ds.p[dos])
-        # the zone of a union of positions is the union of their zones: the dosing ones are not rasterised twice
-        delta_B = delta_dosing_B | workspace.zone_fig9(grid, ds.seg[~dos], ds.radii)
+        delta_B = delta_dosing_B | rest_B | workspace.zone_fig9(grid, ds.seg[side & ~clear_of_base], ds.radii)
         bar.update()
         tol = prm["home_tolerance_m"]
         off = np.stack(np.meshgrid(*[np.array([-tol, 0.0, tol])] * 3, indexing="ij"), -1).reshape(-1, 3)
@@ -230,8 +242,9 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     usable = np.zeros(len(ds.p), bool)
     # the dosing positions keep their inflated links off the AUBO's pedestal too: the AUBO's shoulder, where
     # no joint but θ1 can move it, is then never refused in the dosing scenario
-    usable[dos], guard_delta_dosing = workspace.zone_fig11(grid, ds.seg[dos], ds.radii + eps, table | keep_off)
-    usable[~dos], guard_delta_rest = workspace.zone_fig11(grid, ds.seg[~dos], ds.radii + eps, table)
+    (usable[dos], guard_delta_dosing), (usable[~dos], guard_delta_rest) = _concurrently(
+        prm["threads"], (workspace.zone_fig11, grid, ds.seg[dos], ds.radii + eps, table | keep_off),
+        (workspace.zone_fig11, grid, ds.seg[~dos], ds.radii + eps, table))
     guard_delta_all = guard_delta_dosing | guard_delta_rest
     timings["guard_zones_s"] = time.perf_counter() - t0
 
