@@ -76,3 +76,20 @@ def test_placement_eqs_23_to_26():
     O = placement.aubo_base(W_d, (-0.95, 0.95))
     assert np.allclose(O, [0.6 - 0.95, 0.0, -1.1])          # right extremes aligned (Eq. 23), z of max x (25)
     assert np.allclose(placement.delta_home(W_d), [0, 0, -0.57])   # the top of the axis (Eq. 26)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.0, 0.3))
+def test_compiled_link_intersection_equals_the_vectorised_one(seed, radius):
+    """links_intersect's compiled kernel (positions (N, L, 2, 3)) answers as the vectorised path (any other
+    leading shape), including pairs right at the threshold."""
+    from aliquot_planner.zones.segments import links_intersect
+    rng = np.random.default_rng(seed)
+    seg = rng.uniform(-0.5, 0.5, (200, 5, 2, 3))
+    seg[:20, 1] = seg[:20, 0] + rng.normal(0, 1e-13, (20, 2, 3))     # near-degenerate and touching links
+    radii = rng.uniform(0.0, radius, 5)
+    pairs = np.array([(i, j) for i in range(5) for j in range(i + 1, 5)])
+    compiled = links_intersect(seg, radii, pairs)
+    vectorised = links_intersect(seg[None], radii, pairs)[0]
+    assert compiled.any() or radius < 0.05
+    assert np.array_equal(compiled, vectorised)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aliquot_planner.zones._jit import njit
+from aliquot_planner.zones._jit import HAVE_NUMBA, njit
 
 #: Squared length [m²] below which a segment counts as a point (1 pm): a degenerate segment is then replaced by
 #: its first end, an error below 1e-12 m. (1e-12 m² = 1 µm let a 5 nm segment that touches the other one
@@ -77,12 +77,32 @@ def segment_distance(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndar
     return np.sqrt(np.sum(diff * diff, -1))
 
 
+@njit
+def _links_intersect_kernel(seg, radii, pairs, clearance, out):
+    # per position, the pairs in order until the first that intersects (the vectorised path checks them all)
+    for n in range(seg.shape[0]):
+        for k in range(pairs.shape[0]):
+            i, j = pairs[k, 0], pairs[k, 1]
+            d2 = seg_seg_dist2(seg[n, i, 0, 0], seg[n, i, 0, 1], seg[n, i, 0, 2],
+                               seg[n, i, 1, 0], seg[n, i, 1, 1], seg[n, i, 1, 2],
+                               seg[n, j, 0, 0], seg[n, j, 0, 1], seg[n, j, 0, 2],
+                               seg[n, j, 1, 0], seg[n, j, 1, 1], seg[n, j, 1, 2])
+            if np.sqrt(d2) < radii[i] + radii[j] + clearance:
+                out[n] = True
+                break
+
+
 def links_intersect(seg: np.ndarray, radii: np.ndarray, pairs: np.ndarray, clearance: float = 0.0) -> np.ndarray:
     """True where any listed pair of links (seg (..., L, 2, 3), pairs (K, 2)) is closer than r_i + r_j + clearance."""
     seg = np.asarray(seg, dtype=float)
     pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
     if pairs.size == 0:
         return np.zeros(seg.shape[:-3], dtype=bool)
+    if HAVE_NUMBA and seg.ndim == 4:
+        out = np.zeros(seg.shape[0], bool)
+        _links_intersect_kernel(np.ascontiguousarray(seg), np.asarray(radii, float),
+                                np.ascontiguousarray(pairs, np.int64), float(clearance), out)
+        return out
     i, j = pairs[:, 0], pairs[:, 1]
     dist = segment_distance(seg[..., i, 0, :], seg[..., i, 1, :], seg[..., j, 0, :], seg[..., j, 1, :])
     return np.any(dist < radii[i] + radii[j] + clearance, axis=-1)
