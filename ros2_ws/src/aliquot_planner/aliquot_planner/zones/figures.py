@@ -58,7 +58,7 @@ def draw_all(out_dir, grid, arrays, meta) -> list[Path]:
         ("fig14_delta_workspace_zone", [("workspace W_d", [(a["delta_W"], BLUE)]),
                                         ("work safety zone S_d", [(a["delta_B"], BLUE)])]),
         ("fig15_delta_home_zone", [("home zone (P_h)", [(a["delta_home_B"], BLUE)])]),
-        ("fig16_delta_dosing", [("dosing workspace W_dr (x > 0)", [(a["delta_dosing_W"], BLUE)]),
+        ("fig16_delta_dosing", [("dosing workspace W_dr (x ≥ 0)", [(a["delta_dosing_W"], BLUE)]),
                                 ("dosing work safety zone", [(a["delta_dosing_B"], BLUE)])]),
         ("fig17_delta_zone_table", [("delta zone + table", [(a["delta_B"], BLUE), (a["table"], GREY)])]),
         ("fig18_aubo_orientation", [(f"AUBO W, {m} ({vol['aubo'][m]['alone']:.2f} m³)",

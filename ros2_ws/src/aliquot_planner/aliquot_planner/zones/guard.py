@@ -3,7 +3,8 @@
 Zone semantics (per scenario; arrays of zones.npz, all over the artifact's grid, frame `cell`):
 * delta, keep-IN: every spherocylinder cell (Eqs. 19-22) of every link of every sample must lie inside
   the scenario's zone — home: the cells of P_h's links inflated by the servo tolerance (zones.home_tolerance_m);
-  dosing: the work safety zone of the x > 0 workspace; interaction: the whole work safety zone of the delta.
+  dosing: the work safety zone of the x ≥ 0 workspace clear of the AUBO's pedestal; interaction: the whole
+  work safety zone of the delta.
   The table's cells are removed from all three.
 * AUBO, keep-OUT: no spherocylinder cell of any link of any sample may lie in C_s — home: delta home zone ∪
   table; dosing: delta dosing zone ∪ table; interaction: the table only (safety there comes from sequencing,

@@ -1,7 +1,8 @@
 """Scenarios of Section 4.4 and which zone each robot's guard uses in each (names of zones.npz arrays).
 
 delta, keep-IN (every link cell must be inside):  home → delta_home_B (cells of P_h's links, with the
-servo tolerance), dosing → the zone of the x > 0 workspace, interaction → the zone of the whole workspace;
+servo tolerance), dosing → the zone of the x ≥ 0 workspace clear of the AUBO's pedestal (base and shoulder
+swept over θ1), interaction → the zone of the whole workspace;
 for the guard both are built from the positions whose links clear the table, with every link inflated by
 the lattice margin (zones.json guard_link_margin_m) so that positions between lattice points are covered,
 and the table's cells are removed.
