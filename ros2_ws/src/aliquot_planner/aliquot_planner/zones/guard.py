@@ -124,30 +124,34 @@ def _check_segments(seg, radii, delta, lo, shape, zone, keep_in):
 @njit
 def _check_fast(seg, radii, delta, lo, shape, zone, keep_in, clear):
     """_check_segments with a conclusive shortcut: clear (flat, [m]) is the distance from each cell centre to
-    the nearest violating cell centre; a link whose axis samples (≤ δ apart) are all farther than its cell
-    threshold (Eq. 22) plus the cell's half diagonal and half the sample spacing cannot touch a violating
-    cell and is skipped; any other link is walked exactly. Same answers as _check_segments."""
+    the nearest violating cell centre; a link whose axis samples (≤ δ/2 apart) each lie farther from every
+    violating centre (clear at the sample's cell less the sample's distance to that centre) than its cell
+    threshold (Eq. 22) plus half the sample spacing cannot touch a violating cell and is skipped; any other
+    link is walked exactly. Same answers as _check_segments."""
     nx, ny, nz = shape[0], shape[1], shape[2]
     inv = 1.0 / delta
-    hd = HALF_DIAG * delta
     for i in range(seg.shape[0]):
         for j in range(seg.shape[1]):
             p0x, p0y, p0z = seg[i, j, 0, 0], seg[i, j, 0, 1], seg[i, j, 0, 2]
             vx, vy, vz = seg[i, j, 1, 0] - p0x, seg[i, j, 1, 1] - p0y, seg[i, j, 1, 2] - p0z
             ln = math.sqrt(vx * vx + vy * vy + vz * vz)
-            ns = int(math.ceil(ln * inv)) + 1
+            ns = int(math.ceil(2.0 * ln * inv)) + 1
             sp = ln / (ns - 1) if ns > 1 else 0.0
-            need = HALF_DIAG * delta + radii[j] + hd + 0.5 * sp + 1e-9
+            need = HALF_DIAG * delta + radii[j] + 0.5 * sp + 1e-9
             safe = True
             for k in range(ns):
                 t = k / (ns - 1) if ns > 1 else 0.0
-                jx = int(math.floor((p0x + t * vx) * inv + 0.5)) - lo[0]
-                jy = int(math.floor((p0y + t * vy) * inv + 0.5)) - lo[1]
-                jz = int(math.floor((p0z + t * vz) * inv + 0.5)) - lo[2]
+                px, py, pz = p0x + t * vx, p0y + t * vy, p0z + t * vz
+                cx = math.floor(px * inv + 0.5)
+                cy = math.floor(py * inv + 0.5)
+                cz = math.floor(pz * inv + 0.5)
+                jx, jy, jz = int(cx) - lo[0], int(cy) - lo[1], int(cz) - lo[2]
                 if jx < 0 or jy < 0 or jz < 0 or jx >= nx or jy >= ny or jz >= nz:
                     safe = False
                     break
-                if clear[(jx * ny + jy) * nz + jz] <= need:
+                # triangle inequality: the sample is at least clear - |sample - centre| from any violating centre
+                off = math.sqrt((px - cx * delta) ** 2 + (py - cy * delta) ** 2 + (pz - cz * delta) ** 2)
+                if clear[(jx * ny + jy) * nz + jz] - off <= need:
                     safe = False
                     break
             if safe:
