@@ -127,14 +127,8 @@ def _widest_band_bottom(x_star: float, ys: np.ndarray, z_star: float, g: DeltaGe
     z, h = z_star, 5e-3
     while reaches(z - h) and z - h > z_star - 1.0:
         z -= h
-    lo, hi = z - h, z        # reaches(hi), not reaches(lo)
-    while hi - lo > 2e-4:
-        m = 0.5 * (lo + hi)
-        if reaches(m):
-            hi = m
-        else:
-            lo = m
-    return hi
+    lo, hi = z - h, z        # reaches(hi), not reaches(lo): bisect the lowest reaching height, mirrored
+    return -_bisect_up(lambda s: reaches(-s), -hi, -lo, 2e-4)
 
 
 def _aubo_admissible(q: np.ndarray, g: AuboGeometry) -> bool:
