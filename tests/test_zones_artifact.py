@@ -245,3 +245,18 @@ def test_the_delta_keeps_off_the_aubo_pedestal_in_the_dosing_scenario(art, cell)
         assert g.check_path("aubo", q, "dosing").ok, t1
     # the delta's dosing positions that reach into the pedestal were dropped (there are such positions)
     assert art.meta["delta_positions"]["dosing_dropped_at_aubo_mount"] > 0
+
+
+def test_the_guard_interaction_zone_is_every_delta_position_clear_of_the_table(art, cell):
+    # The dosing zone keeps off the AUBO's pedestal, the interaction zone does not: it holds the inflated
+    # links of every admissible position whose links clear the table (the pedestal-dropped ones included).
+    from aliquot_planner.zones import workspace
+    from aliquot_planner.zones.build import zone_params
+    prm = zone_params(cell)
+    ds = workspace.delta_set(workspace.delta_position_grid(cell.delta, prm["delta_position_step_m"]), cell.delta,
+                             prm["ball_joint_max_skew_rad"])
+    r = ds.radii + prm["guard_margin_m"]
+    usable, zone = workspace.zone_fig11(art.grid, ds.seg, r, art.arrays["table"])
+    assert art.meta["delta_positions"]["clear_of_table"] == int(usable.sum())
+    assert np.array_equal(art.arrays["guard_delta_interaction"], zone & ~art.arrays["table"])
+    assert (art.arrays["guard_delta_interaction"] & ~art.arrays["guard_delta_dosing"]).any()

@@ -242,10 +242,15 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     usable = np.zeros(len(ds.p), bool)
     # the dosing positions keep their inflated links off the AUBO's pedestal too: the AUBO's shoulder, where
     # no joint but θ1 can move it, is then never refused in the dosing scenario
-    (usable[dos], guard_delta_dosing), (usable[~dos], guard_delta_rest) = _concurrently(
+    (guard_dos, guard_delta_dosing), (usable[~dos], guard_delta_rest) = _concurrently(
         prm["threads"], (workspace.zone_fig11, grid, ds.seg[dos], ds.radii + eps, table | keep_off),
         (workspace.zone_fig11, grid, ds.seg[~dos], ds.radii + eps, table))
-    guard_delta_all = guard_delta_dosing | guard_delta_rest
+    usable[dos] = guard_dos
+    # the interaction zone is every position clear of the table: those dropped for the pedestal alone return
+    near_pedestal = np.flatnonzero(dos)[~guard_dos]
+    usable[near_pedestal], guard_delta_near = workspace.zone_fig11(grid, ds.seg[near_pedestal], ds.radii + eps,
+                                                                   table)
+    guard_delta_all = guard_delta_dosing | guard_delta_rest | guard_delta_near
     timings["guard_zones_s"] = time.perf_counter() - t0
 
     # 4.5 the AUBO given (delta zone ∪ table), every mode and context in one pass
