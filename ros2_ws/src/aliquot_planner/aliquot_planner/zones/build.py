@@ -207,15 +207,15 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
         # cells of the AUBO's mounted links swept over θ1 (Fig. 11 with C = those cells; see mounted_sweep_cells)
         keep_off = mounted_sweep_cells(grid, cell.aubo, O, prm["delta_keep_off_aubo_links"])
         side = workspace.dosing_side(ds.p)
-        clear_of_base = np.ones(len(ds.p), bool)
+        clear_of_mount = np.ones(len(ds.p), bool)
         # Fig. 11's B is the Fig. 9 zone of the admitted positions: the dosing zone comes with the filter. The
         # zone of a union of positions is the union of their zones, so each position is rasterised once.
-        (clear_of_base[side], delta_dosing_B), rest_B = _concurrently(
+        (clear_of_mount[side], delta_dosing_B), rest_B = _concurrently(
             prm["threads"], (workspace.zone_fig11, grid, ds.seg[side], ds.radii, keep_off),
             (workspace.zone_fig9, grid, ds.seg[~side], ds.radii))
-        dos = side & clear_of_base
+        dos, dropped = side & clear_of_mount, side & ~clear_of_mount
         delta_dosing_W = workspace.workspace_cells(grid, ds.p[dos])
-        delta_B = delta_dosing_B | rest_B | workspace.zone_fig9(grid, ds.seg[side & ~clear_of_base], ds.radii)
+        delta_B = delta_dosing_B | rest_B | workspace.zone_fig9(grid, ds.seg[dropped], ds.radii)
         bar.update()
         tol = prm["home_tolerance_m"]
         off = np.stack(np.meshgrid(*[np.array([-tol, 0.0, tol])] * 3, indexing="ij"), -1).reshape(-1, 3)
@@ -354,7 +354,7 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
         "lattice_link_motion_m": lattice_margin,
         "delta_positions": {"lattice": int(len(A)), "admissible": int(len(ds.p)), "clear_of_table": int(usable.sum()),
                             "dosing": int(dos.sum()),
-                            "dosing_dropped_at_aubo_mount": int((workspace.dosing_side(ds.p) & ~clear_of_base).sum()),
+                            "dosing_dropped_at_aubo_mount": int(dropped.sum()),
                             "home_samples": int(len(home_p))},
         "timings_s": timings,
         "paper": {"table1_m3": PAPER_TABLE1, "reduction_pct": PAPER_REDUCTION_PCT,
