@@ -69,6 +69,19 @@ aubo:
     wrist1: 0.045             # J -> G
     wrist2: 0.045             # G -> H
     flange: 0.040             # H -> P
+  # What the AUBO carries, as spherocylinders fixed to its flange (kinematics/payload.py), in the zones, the
+  # guard, the plan check and the contact monitor, switched by what the Scenario says it carries. Not in the
+  # paper; each value is ours, with its reason. One place: the sequencer and the vision read them from here.
+  payload:
+    gripper_length_m: 0.10    # flange centre P to the held tube's axis along the flange normal: a 2-finger
+                              # parallel gripper of this size (~60 mm body + fingers reaching the tube's axis)
+    gripper_radius_m: 0.020   # fingers ~20 mm across + 10 mm clearance (the link-radius rule of the arm)
+    tube_length_m: 0.10       # 13 x 100 mm blood-collection tube (Section 2)
+    tube_radius_m: 0.0165     # 13 mm tube: 6.5 mm + 10 mm clearance
+    grip_below_mouth_m: 0.05  # the fingers close at the tube's middle, below its cap seat
+    tube_bore_radius_m: 0.0055  # inner radius of a 13 mm tube (0.75 mm wall): the dosing tip meets it inside
+    rack_length_m: 0.30       # a 5 x 10 rack of 13 mm tubes, ~300 mm long
+    rack_radius_m: 0.060      # its 100 mm height / 2 + 10 mm clearance
 
 table:
   # Section 6.1: a table of about 150 x 110 cm, the delta mounted above its centre.

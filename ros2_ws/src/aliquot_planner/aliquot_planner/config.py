@@ -61,6 +61,21 @@ class DeltaGeometry:
 
 
 @dataclass(frozen=True)
+class PayloadGeometry:
+    """What the AUBO carries (cell.yaml aubo.payload): the gripper and the tube or rack it holds, as
+    spherocylinders [m] fixed to the flange (kinematics/payload.py places them)."""
+
+    gripper_length_m: float = 0.10      # flange centre P to the held tube's axis, along the flange normal
+    gripper_radius_m: float = 0.020
+    tube_length_m: float = 0.10         # mouth to bottom
+    tube_radius_m: float = 0.0165
+    grip_below_mouth_m: float = 0.05    # the gripper holds the tube this far below its mouth
+    tube_bore_radius_m: float = 0.0055  # inner radius of the held tube (the dosing tip meets it inside)
+    rack_length_m: float = 0.30
+    rack_radius_m: float = 0.06
+
+
+@dataclass(frozen=True)
 class AuboGeometry:
     """AUBO-i5 geometry (Fig. 5): link lengths L0..L6 (with L3b, the elbow's lateral step), limits, radii."""
 
@@ -82,6 +97,7 @@ class AuboGeometry:
             "forearm": 0.05, "wrist1": 0.045, "wrist2": 0.045, "flange": 0.04,
         }
     )
+    payload: PayloadGeometry = field(default_factory=PayloadGeometry)
 
 
 @dataclass(frozen=True)
@@ -175,7 +191,26 @@ def aubo_from_mapping(sec: dict[str, Any]) -> AuboGeometry:
         delta_alpha=_num(sec, "delta_alpha_rad", base.delta_alpha),
         delta_beta=_num(sec, "delta_beta_rad", base.delta_beta),
         link_radius=_radii(sec, AUBO_LINKS, base.link_radius),
+        payload=payload_from_mapping(sec.get("payload") or {}),
     )
+
+
+def payload_from_mapping(sec: dict[str, Any]) -> PayloadGeometry:
+    """PayloadGeometry from the `aubo.payload` section of cell.yaml."""
+    base = PayloadGeometry()
+    known = set(PayloadGeometry.__dataclass_fields__)
+    unknown = set(sec) - known
+    if unknown:
+        raise ConfigError(f"aubo.payload: unknown keys {sorted(unknown)}; known: {sorted(known)}")
+    vals = {k: _num(sec, k, getattr(base, k)) for k in known}
+    for k, v in vals.items():
+        if v < 0:
+            raise ConfigError(f"aubo.payload.{k}: must be >= 0, got {v}")
+    if vals["grip_below_mouth_m"] > vals["tube_length_m"]:
+        raise ConfigError("aubo.payload: grip_below_mouth_m must not exceed tube_length_m (the grip is on the tube)")
+    if vals["tube_bore_radius_m"] >= vals["tube_radius_m"]:
+        raise ConfigError("aubo.payload: tube_bore_radius_m must be < tube_radius_m")
+    return PayloadGeometry(**vals)
 
 
 def load_cell_config(path: str | os.PathLike | None = None) -> CellConfig:
