@@ -28,6 +28,8 @@ ZONES_MARKERS = "zones/markers"
 
 # Contact monitor
 CONTACTS = "monitor/contacts"
+# The interlock: a ProtectiveStop here stops both robots (drivers latch a fault until an explicit enable)
+PROTECTIVE_STOP = "safety/protective_stop"
 
 # Absolute: the ROS-wide diagnostics topic
 DIAGNOSTICS = "/diagnostics"
@@ -78,6 +80,7 @@ TOPIC_TYPES = {
     DELTA_STATUS: "std_msgs/msg/String",
     AUBO_STATUS: "std_msgs/msg/String",
     DELTA_TRAJECTORY: "trajectory_msgs/msg/JointTrajectory",
+    PROTECTIVE_STOP: "std_msgs/msg/String",
     AUBO_TRAJECTORY: "trajectory_msgs/msg/JointTrajectory",
     DELTA_CARTESIAN_TARGET: "geometry_msgs/msg/PointStamped",
     ZONES_MARKERS: "visualization_msgs/msg/MarkerArray",

@@ -388,8 +388,27 @@ class RobotStatus(Payload):
             raise PayloadError("state FAULT needs a fault reason")
 
 
+@dataclass(frozen=True)
+class ProtectiveStop(Payload):
+    """A protective stop of both robots (the contact monitor's interlock): every driver stops its robot and
+    latches a fault that only an explicit enable clears."""
+
+    NAME: ClassVar[str] = "ProtectiveStop"
+    SPECS: ClassVar[dict[str, Spec]] = {
+        "stamp_s": _T,
+        "source": Spec("str", max_len=64),
+        "reason": Spec("str", max_len=MAX_TEXT),
+        "separation_m": Spec("float", required=False, nullable=True, lo=-10.0, hi=10.0),
+    }
+    stamp_s: float
+    source: str
+    reason: str
+    separation_m: float | None = None
+
+
 PAYLOADS: dict[str, type[Payload]] = {
-    c.schema(): c for c in (TubePhotographed, TipInstalled, Rejection, InteractionPlan, Scenario, RobotStatus)
+    c.schema(): c for c in (TubePhotographed, TipInstalled, Rejection, InteractionPlan, Scenario, RobotStatus,
+                             ProtectiveStop)
 }
 
 
