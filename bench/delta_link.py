@@ -15,11 +15,11 @@ import numpy as np
 
 from aliquot_delta_driver.core import CoreParams, DriverCore
 from aliquot_delta_driver.modbus_backend import ModbusBackend
-from aliquot_delta_driver.pty_pair import PtyPair
 from aliquot_delta_driver.register_map import load_register_map
 from aliquot_delta_driver.streaming import sample
 from aliquot_delta_driver.testing import start_emulator
 from aliquot_delta_driver.validation import Limits, TrajectoryCommand
+from aliquot_msgs_py.pty_pair import PtyPair
 from aliquot_msgs_py.testing import Processes
 from aliquot_planner.config import load_cell_config, repo_root
 

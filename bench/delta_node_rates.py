@@ -24,9 +24,9 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from aliquot_delta_driver.pty_pair import PtyPair
 from aliquot_delta_driver.testing import find_test_poses, start_emulator
 from aliquot_msgs_py import names, payloads, qos
+from aliquot_msgs_py.pty_pair import PtyPair
 from aliquot_msgs_py.testing import Processes, ros_env, wait_for
 from aliquot_planner.config import load_cell_config, repo_root
 from aliquot_planner.zones.guard import ZoneGuard

@@ -133,7 +133,7 @@ def test_report_numbers_match_the_bag(run):
     for t, _, m in msgs:
         if t == names.DIAGNOSTICS:
             for st in m.status:
-                if st.name == "aliquot/sequencer/cycle":
+                if st.name == "/aliquot/sequencer: cycle":
                     kv = {x.key: x.value for x in st.values}
                     if "cycle_s" in kv:
                         marks[int(kv["tube"])] = float(kv["cycle_s"])

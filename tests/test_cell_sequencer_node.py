@@ -60,7 +60,7 @@ def test_run_without_drivers_aborts_cleanly(ctx, zones_dir):
         probe.create_subscription(JointTrajectory, names.robot_topic(r, "joint_trajectory"),
                                   lambda m: got.__setitem__("traj", got["traj"] + 1), qos.STATE_QOS)
     probe.create_subscription(DiagnosticArray, names.DIAGNOSTICS,
-                              lambda m: got["diag"].extend(s for s in m.status if s.name == "aliquot/sequencer"),
+                              lambda m: got["diag"].extend(s for s in m.status if s.name == "/aliquot/sequencer"),
                               qos.DIAGNOSTICS_QOS)
     ex = MultiThreadedExecutor(num_threads=3, context=ctx)
     ex.add_node(node)

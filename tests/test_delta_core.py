@@ -240,7 +240,7 @@ def test_the_independent_oracle_tells_in_from_out(poses, zones_dir):
 
 
 def test_a_crc_error_on_rtu_faults_and_enable_recovers(guard, poses):
-    from aliquot_delta_driver.pty_pair import PtyPair
+    from aliquot_msgs_py.pty_pair import PtyPair
 
     q_in, _ = poses
     with PtyPair(baudrate=115200) as pp:

@@ -12,7 +12,6 @@ import time
 import numpy as np
 import pytest
 
-from aliquot_delta_driver.pty_pair import PtyPair
 from aliquot_delta_driver.testing import (
     axis_points_outside,
     find_test_poses,
@@ -21,6 +20,7 @@ from aliquot_delta_driver.testing import (
     start_emulator,
 )
 from aliquot_msgs_py import diagnostics, names, payloads, qos
+from aliquot_msgs_py.pty_pair import PtyPair
 from aliquot_msgs_py.testing import Processes, ros_env, wait_for
 from aliquot_planner.config import load_cell_config, repo_root
 from aliquot_planner.zones.guard import ZoneGuard

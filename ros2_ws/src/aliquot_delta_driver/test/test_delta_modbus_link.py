@@ -7,9 +7,9 @@ import pytest
 from aliquot_delta_driver.backend import BackendError
 from aliquot_delta_driver.emulator import DeltaDevice, crc16, rtu_frame
 from aliquot_delta_driver.modbus_backend import ModbusBackend
-from aliquot_delta_driver.pty_pair import PtyPair
 from aliquot_delta_driver.register_map import load_register_map
 from aliquot_delta_driver.testing import read_record, start_emulator
+from aliquot_msgs_py.pty_pair import PtyPair
 from aliquot_msgs_py.testing import Processes
 from aliquot_planner.config import load_cell_config
 

@@ -1,6 +1,12 @@
-"""Build diagnostic_msgs/DiagnosticArray messages for /diagnostics from plain dicts."""
+"""Build diagnostic_msgs/DiagnosticArray messages for /diagnostics from plain dicts.
+
+A status is named after the node that reports it, by its fully qualified name (`/aliquot/delta_driver`, with
+`: <component>` for a part of it), so two instances in different namespaces never report under one name; its
+hardware_id says what it is about: the device (robot model and link) for a driver, the host for a software node.
+"""
 from __future__ import annotations
 
+import socket
 from typing import Any
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
@@ -17,6 +23,23 @@ def status(name: str, level: int, message: str, values: dict[str, Any] | None = 
     st.level = _LEVEL_BYTES[level]
     st.values = [KeyValue(key=str(k), value=str(v)) for k, v in (values or {}).items()]
     return st
+
+
+def node_status(node, level: int, message: str, values: dict[str, Any] | None = None, *,
+                hardware_id: str | None = None, component: str = ""):
+    """A DiagnosticStatus named `<node's fully qualified name>[: component]`; hardware_id defaults to this host's
+    name (a software node runs on a machine, not a device). Drivers pass their device, e.g.
+    'gsk_c4_1100 rtu:/dev/ttyUSB0 unit 1'."""
+    name = node.get_fully_qualified_name()
+    if component:
+        name = f"{name}: {component}"
+    hw = hardware_id if hardware_id else host_id()
+    return status(name, level, message, values, hardware_id=hw)
+
+
+def host_id() -> str:
+    """The hardware id of a software node: the host it runs on."""
+    return f"host:{socket.gethostname() or 'localhost'}"
 
 
 def array(stamp, *statuses):

@@ -74,7 +74,7 @@ class Cell:
 
     def start_devices(self, cell_cfg: Path) -> None:
         """Emulators, drivers on the real backends, vision, recorder and contact monitor."""
-        from aliquot_delta_driver.pty_pair import PtyPair
+        from aliquot_msgs_py.pty_pair import PtyPair
 
         self.pty = PtyPair(process=True)
         log(f"Modbus RTU line: pseudo-terminals {self.pty.a} <-> {self.pty.b}")

@@ -4,7 +4,7 @@ Delta: the tip hangs tool_length below the platform centre P; joints from the cl
 AUBO: the tool point is the mouth of the held tube; the flange normal is horizontal (α = π/2, Eq. 17) and
 points from the flange to the tube, radially from the base turned by the motion's turn; the flange centre P
 is gripper_offset behind the tube axis and grip_below_mouth below the mouth. Joints from the damped
-least-squares IK of aliquot_aubo_driver.ik, each sample seeded with the previous one (a continuous branch).
+least-squares IK of aliquot_planner.kinematics.aubo_ik, each sample seeded with the previous one (a continuous branch).
 
 The AUBO driver queues one rest-to-rest moveJoint per point (blend 0): a segment of joint step dq lasts at
 least t_min(dq) at the driver's speed and acceleration, so points are spaced so every segment fits in its
@@ -62,7 +62,7 @@ def aubo_joints(mouths: np.ndarray, turns: np.ndarray, cell: CellConfig, p: Cycl
                 tol_m: float = 2e-4, max_step_rad: float = 0.6) -> np.ndarray:
     """Joint angles (N, 6) [rad] for tube mouths and turns, continuous from seed; JointError when a sample has
     no solution or the branch jumps by more than max_step_rad between samples."""
-    from aliquot_aubo_driver import ik
+    from aliquot_planner.kinematics import aubo_ik as ik
 
     P, n = aubo_flange_targets(mouths, turns, p)
     base = np.asarray(p.aubo_base_m, dtype=float)

@@ -106,7 +106,7 @@ class ContactMonitor(Node):
                 "min_gap_m": f"{snap['min_gap_m']:.4f}" if snap["min_gap_m"] is not None else "n/a"}
         if snap["min_at"]:
             vals["closest_links"] = f"{snap['min_at']['delta_link']}/{snap['min_at']['aubo_link']}"
-        st = diagnostics.status("aliquot/contact_monitor", level, msg, vals)
+        st = diagnostics.node_status(self, level, msg, vals)
         self.diag_pub.publish(diagnostics.array(self.get_clock().now().to_msg(), st))
 
 

@@ -119,8 +119,7 @@ class Coordinator(Node):
 
     def _diagnostics(self) -> None:
         level, msg, values = self.core.health(self._now())
-        st = diagnostics.status(f"{self.get_fully_qualified_name()}", level, msg, values,
-                                hardware_id="coordinator")
+        st = diagnostics.node_status(self, level, msg, values)
         self.diag_pub.publish(diagnostics.array(self.get_clock().now().to_msg(), st))
 
 

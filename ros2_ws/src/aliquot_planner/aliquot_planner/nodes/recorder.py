@@ -135,7 +135,7 @@ class Recorder(Node):
             self.policy.mark(now)
 
     def _publish_diagnostics(self) -> None:
-        st = diagnostics.status("aliquot/recorder", diagnostics.OK, "recording",
+        st = diagnostics.node_status(self, diagnostics.OK, "recording",
                                 {"bag": str(self.bag.path), "messages": self.bag.written,
                                  "topics": len(self._subs)})
         self._diag_pub.publish(diagnostics.array(self.get_clock().now().to_msg(), st))

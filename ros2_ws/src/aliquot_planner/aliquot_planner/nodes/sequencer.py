@@ -399,10 +399,11 @@ class Sequencer(Node):
             rec[name] = t
             if name == "delta_at_dosing" and "t_photo" in rec:
                 rec["cycle_s"] = (t - rec["t_photo"]) * self.setup.time_scale
-        st = diagnostics.status("aliquot/sequencer/cycle", diagnostics.OK, f"{name} tube {tube}",
-                                {"mark": name, "tube": tube, "t_s": f"{t:.6f}",
-                                 **({"cycle_s": f"{rec['cycle_s']:.4f}"} if tube is not None and "cycle_s" in
-                                    (rec := self.run_info["tubes"].get(tube, {})) else {})})
+        st = diagnostics.node_status(self, diagnostics.OK, f"{name} tube {tube}",
+                                     {"mark": name, "tube": tube, "t_s": f"{t:.6f}",
+                                      **({"cycle_s": f"{rec['cycle_s']:.4f}"} if tube is not None and "cycle_s" in
+                                         (rec := self.run_info["tubes"].get(tube, {})) else {})},
+                                     component="cycle")
         self.diag_pub.publish(diagnostics.array(self.get_clock().now().to_msg(), st))
 
     def _joints(self, robot: str, max_age_s: float = 2.0) -> np.ndarray:
@@ -627,7 +628,7 @@ class Sequencer(Node):
         for k, rec in sorted(self.run_info.get("tubes", {}).items()):
             if "cycle_s" in rec:
                 vals[f"cycle_{k}_s"] = f"{rec['cycle_s']:.4f}"
-        st = diagnostics.status("aliquot/sequencer", level, self.error or self.state.lower(), vals)
+        st = diagnostics.node_status(self, level, self.error or self.state.lower(), vals)
         self.diag_pub.publish(diagnostics.array(self.get_clock().now().to_msg(), st))
 
 

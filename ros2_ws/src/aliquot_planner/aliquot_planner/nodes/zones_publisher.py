@@ -81,8 +81,8 @@ class ZonesPublisher(Node):
         self._pub = self.create_publisher(MarkerArray, names.ZONES_MARKERS, qos.LATCHED_QOS)
         self._diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, qos.DIAGNOSTICS_QOS)
         counts = {m.ns: len(m.points) for m in self._msg.markers}
-        self._status = diagnostics.status(
-            "aliquot/zones_publisher", diagnostics.OK, f"{len(zones)} zones from {art_dir}",
+        self._status = diagnostics.node_status(
+            self, diagnostics.OK, f"{len(zones)} zones from {art_dir}",
             {"artifact": art_dir, "config_sha256": a.meta["config_sha256"], "delta_m": a.grid.delta, **counts})
         self._publish()
         period = float(gp("republish_period_s").value)

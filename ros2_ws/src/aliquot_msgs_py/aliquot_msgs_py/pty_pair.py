@@ -1,4 +1,4 @@
-"""A serial null-modem cable in pure Python: two pseudo-terminals joined by a relay thread (PROTOCOLS.md §3).
+"""A serial null-modem cable in pure Python: two pseudo-terminals joined by a relay thread.
 
 One openpty pair is not enough (the master side has no path pyserial can open), so two pairs are opened
 and their masters relayed both ways. With baudrate set, the relay paces each direction to the line's

@@ -3,8 +3,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aliquot_aubo_driver import ik
 from aliquot_planner.config import load_cell_config
+from aliquot_planner.kinematics import aubo_ik as ik
 from aliquot_planner.kinematics.aubo import flange_frame, within_limits
 
 G = load_cell_config().aubo
