@@ -1,4 +1,4 @@
-"""Topic and service names of the cell (DESIGN.md), relative to the NAMESPACE every node runs in."""
+"""Topic and service names of the cell (docs/interfaces.md), relative to the NAMESPACE every node runs in."""
 
 NAMESPACE = "/aliquot"
 
@@ -84,5 +84,6 @@ TOPIC_TYPES = {
     AUBO_TRAJECTORY: "trajectory_msgs/msg/JointTrajectory",
     DELTA_CARTESIAN_TARGET: "geometry_msgs/msg/PointStamped",
     ZONES_MARKERS: "visualization_msgs/msg/MarkerArray",
+    CONTACTS: "std_msgs/msg/String",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }

@@ -1,4 +1,4 @@
-"""JSON payload contracts carried in std_msgs/String (DESIGN.md): classes, validation, encode/decode.
+"""JSON payload contracts carried in std_msgs/String: classes, validation, encode/decode (docs/interfaces.md).
 
 Every payload is a JSON object with a `schema` field "aliquot/<Name>/<version>". Validation happens on
 construction and on decoding, and a refusal raises PayloadError with a reason a person can act on.
@@ -406,9 +406,34 @@ class ProtectiveStop(Payload):
     separation_m: float | None = None
 
 
+@dataclass(frozen=True)
+class Contacts(Payload):
+    """The contact monitor's count of contacts between the two robots' links (a contact: gap < 0, counted once
+    per episode), the joint-state samples checked, and the least gap seen [m] with the two links it was between
+    (min_at: {delta_link, aubo_link, gap_m})."""
+
+    NAME: ClassVar[str] = "Contacts"
+    SPECS: ClassVar[dict[str, Spec]] = {
+        "stamp_s": _T,
+        "contacts": Spec("int", lo=0),
+        "samples": Spec("int", lo=0),
+        "in_contact": Spec("bool"),
+        "min_gap_m": Spec("float", required=False, nullable=True, lo=-10.0, hi=10.0),
+        "min_at": Spec("dict", required=False, nullable=True),
+        "bad_samples": Spec("int", required=False, lo=0),
+    }
+    stamp_s: float
+    contacts: int
+    samples: int
+    in_contact: bool
+    min_gap_m: float | None = None
+    min_at: dict | None = None
+    bad_samples: int = 0
+
+
 PAYLOADS: dict[str, type[Payload]] = {
     c.schema(): c for c in (TubePhotographed, TipInstalled, Rejection, InteractionPlan, Scenario, RobotStatus,
-                             ProtectiveStop)
+                             ProtectiveStop, Contacts)
 }
 
 

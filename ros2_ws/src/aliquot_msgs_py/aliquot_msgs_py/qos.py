@@ -1,4 +1,4 @@
-"""QoS profiles of the cell's topics (DESIGN.md table) and the lookup by topic name."""
+"""QoS profiles of the cell's topics (docs/interfaces.md) and the lookup by topic name."""
 from __future__ import annotations
 
 from rclpy.qos import (

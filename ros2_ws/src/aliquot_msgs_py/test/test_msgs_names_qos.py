@@ -1,4 +1,4 @@
-"""Names and QoS follow DESIGN.md's table."""
+"""Names and QoS follow the table in docs/interfaces.md."""
 import pytest
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
