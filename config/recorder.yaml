@@ -9,3 +9,5 @@
     flush_period_s: 0.5           # chunk + metadata flush period [s], in (0, 1]: a SIGKILL loses at most this
     fsync: true                   # fsync after each flush (survives a machine crash too, not only a kill)
     diagnostics_period_s: 1.0     # period of the recorder's own /diagnostics status [s]
+    max_bag_size_bytes: 1073741824  # a day's work in pieces: a new bag when the MCAP reaches 1 GiB [B] (0 = never)
+    max_bag_duration_s: 3600.0      # ... or after an hour of recording [s] (0 = never); pieces <bag>_1, <bag>_2, ...

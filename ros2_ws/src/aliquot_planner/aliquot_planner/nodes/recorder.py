@@ -3,7 +3,8 @@
 Thin shell over aliquot_planner.recording: discovers topics periodically (so late topics are
 recorded too), subscribes with raw=True and writes the CDR bytes as received, with the
 publishers' offered QoS in the metadata; flushes at least every flush_period_s (<= 1 s) so a
-SIGKILL loses at most that much; closes the bag cleanly on SIGINT/SIGTERM.
+SIGKILL loses at most that much; closes the bag cleanly on SIGINT/SIGTERM. With max_bag_size_bytes or
+max_bag_duration_s set, the recording continues in a new bag when one is full (recording.split).
 """
 from __future__ import annotations
 
@@ -21,8 +22,8 @@ from aliquot_planner.nodes.runtime import spin_until_signal
 from aliquot_planner.recording import qos as bagqos
 from aliquot_planner.recording.flush import FlushPolicy
 from aliquot_planner.recording.paths import default_bag_path
+from aliquot_planner.recording.split import SplitBagWriter, SplitPolicy
 from aliquot_planner.recording.topics import choose_type, is_recorded, message_class
-from aliquot_planner.recording.writer import BagWriter
 
 #: Absolute topic → type of the cell's table, to break a tie if a topic is advertised with two types.
 PREFERRED_TYPES = {names.absolute(k): v for k, v in names.TOPIC_TYPES.items()}
@@ -48,6 +49,8 @@ class Recorder(Node):
         self.declare_parameter("flush_period_s", 0.5)          # (0, 1]: a SIGKILL loses at most this
         self.declare_parameter("fsync", True)
         self.declare_parameter("diagnostics_period_s", 1.0)
+        self.declare_parameter("max_bag_size_bytes", 0)        # start a new bag beyond this MCAP size (0 = never)
+        self.declare_parameter("max_bag_duration_s", 0.0)      # ... or this much receive time (0 = never)
         p = self.get_parameter
         path = p("bag_path").value or str(default_bag_path())
         self.namespace = p("namespace").value
@@ -60,7 +63,8 @@ class Recorder(Node):
             custom["config_sha256"] = load_cell_config().sha256
         except Exception as exc:  # the bag is still useful without the hash
             self.get_logger().warning(f"cell config not loaded ({exc}); bag has no config_sha256")
-        self.bag = BagWriter(path, fsync=bool(p("fsync").value), custom_data=custom)
+        split = SplitPolicy(int(p("max_bag_size_bytes").value), float(p("max_bag_duration_s").value))
+        self.bag = SplitBagWriter(path, split, fsync=bool(p("fsync").value), custom_data=custom)
         self._subs: dict[str, tuple[object, object, str]] = {}   # topic → (subscription, its Qos, type)
         self._skipped: set[str] = set()
         self._diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, DIAGNOSTICS_QOS)
@@ -136,14 +140,14 @@ class Recorder(Node):
 
     def _publish_diagnostics(self) -> None:
         st = diagnostics.node_status(self, diagnostics.OK, "recording",
-                                {"bag": str(self.bag.path), "messages": self.bag.written,
-                                 "topics": len(self._subs)})
+                                     {"bag": str(self.bag.path), "piece": self.bag.index,
+                                      "messages": self.bag.written, "topics": len(self._subs)})
         self._diag_pub.publish(diagnostics.array(self.get_clock().now().to_msg(), st))
 
     def close(self) -> None:
         """Finish the bag (footer, final metadata.yaml)."""
         self.bag.close()
-        self.get_logger().info(f"closed {self.bag.path}: {self.bag.written} messages")
+        self.get_logger().info(f"closed {', '.join(map(str, self.bag.paths))}: {self.bag.written} messages")
 
 
 def main(argv: list[str] | None = None) -> int:
