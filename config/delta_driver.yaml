@@ -14,6 +14,11 @@
     baudrate: 0                             # override the map's link.baudrate (0 = the map's)
     tcp_host: ""                            # override the map's link.host
     tcp_port: 0                             # override the map's link.tcp_port (0 = the map's)
+    unit_id: 0                              # override the map's link.unit_id, 1..247 (0 = the map's)
+    # This file runs the EMULATED cell: delta_modbus.yaml's addresses are placeholders that only the device
+    # emulator speaks, so they are accepted here. config/hardware/delta_driver.yaml (the real cell) sets false:
+    # a modbus backend then refuses to configure until every address comes from the GSK manual.
+    accept_placeholder_register_map: true
     stream_rate_hz: 100.0                   # setpoint streaming and control-loop rate [Hz]
     read_every: 2                           # read the arm's state every n-th control tick (state rate = stream_rate_hz / n)
     state_rate_hz: 50.0                     # joint_states and status publish rate [Hz]

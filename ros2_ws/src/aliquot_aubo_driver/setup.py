@@ -35,5 +35,6 @@ setup(
             'aubo_driver = aliquot_aubo_driver.node:main',
             'aubo_emulator = aliquot_aubo_driver.emulator:main'
         ],
+        'aliquot.preflight': ['aubo_driver = aliquot_aubo_driver.preflight:checks'],
     },
 )

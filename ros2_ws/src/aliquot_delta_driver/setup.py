@@ -35,5 +35,6 @@ setup(
             'delta_driver = aliquot_delta_driver.node:main',
             'delta_emulator = aliquot_delta_driver.emulator:main'
         ],
+        'aliquot.preflight': ['delta_driver = aliquot_delta_driver.preflight:checks'],
     },
 )

@@ -22,6 +22,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', _rel('config/*.yaml')),
+        ('share/' + package_name + '/config/hardware', _rel('config/hardware/*.yaml')),
         ('share/' + package_name + '/launch', _rel('launch/*.py')),
     ],
     install_requires=['setuptools'],

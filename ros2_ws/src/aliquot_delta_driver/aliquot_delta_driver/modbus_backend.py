@@ -26,7 +26,8 @@ class ModbusBackend(DeltaBackend):
 
     def __init__(self, rm: RegisterMap, *, transport: str | None = None, serial_port: str | None = None,
                  host: str | None = None, port: int | None = None, baudrate: int | None = None,
-                 timeout_s: float | None = None, retries: int | None = None, fault_on_crc_error: bool = True,
+                 timeout_s: float | None = None, retries: int | None = None, unit_id: int | None = None,
+                 fault_on_crc_error: bool = True,
                  poll_interval_s: float = 0.0001):
         self.rm = rm
         link = rm.link
@@ -41,7 +42,9 @@ class ModbusBackend(DeltaBackend):
         self.retries = int(retries if retries is not None else link.retries)
         self.fault_on_crc_error = fault_on_crc_error
         self.poll_interval_s = poll_interval_s
-        self.unit = link.unit_id
+        self.unit = int(unit_id or link.unit_id)
+        if not 1 <= self.unit <= 247:
+            raise ValueError(f"Modbus unit id must be in 1..247, got {self.unit}")
         # pymodbus logs every timeout/retry at ERROR; the driver reports them itself (status, /diagnostics).
         logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
         self._client = None

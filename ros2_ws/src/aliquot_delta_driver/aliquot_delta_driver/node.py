@@ -24,7 +24,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from aliquot_delta_driver.backend import BackendError
 from aliquot_delta_driver.core import CoreParams, DriverCore
-from aliquot_delta_driver.register_map import load_register_map
+from aliquot_delta_driver.register_map import check_placeholders, load_register_map
 from aliquot_delta_driver.validation import JOINT_NAMES, Limits, TrajectoryCommand
 from aliquot_msgs_py import diagnostics, names, payloads, qos
 from aliquot_planner.config import load_cell_config, repo_root
@@ -41,6 +41,9 @@ PARAMS = {
     "baudrate": (0, "override the map's link.baudrate (0 = the map's)"),
     "tcp_host": ("", "override the map's link.host"),
     "tcp_port": (0, "override the map's link.tcp_port (0 = the map's)"),
+    "unit_id": (0, "override the map's link.unit_id, the controller's station address 1..247 (0 = the map's)"),
+    "accept_placeholder_register_map": (False, "backend modbus: configure even though register-map points are "
+                                               "placeholders (the device emulator only; real hardware: false)"),
     "stream_rate_hz": (100.0, "setpoint streaming and control-loop rate [Hz]"),
     "read_every": (2, "read the arm's state every n-th control tick (state rate = stream_rate_hz / n)"),
     "state_rate_hz": (50.0, "joint_states and status publish rate [Hz]"),
@@ -127,6 +130,9 @@ class DeltaDriverNode(LifecycleNode):
         try:
             self.cell = load_cell_config(self.p("cell_config") or None)
             rm = load_register_map(self.p("register_map") or None)
+            warn = check_placeholders(rm, str(self.p("backend")), bool(self.p("accept_placeholder_register_map")))
+            if warn:
+                self.get_logger().warning(warn)
             guard = self._load_guard()
             backend = self._make_backend(rm)
             g = self.cell.delta
@@ -186,7 +192,7 @@ class DeltaDriverNode(LifecycleNode):
         return ModbusBackend(
             rm, transport=self.p("transport") or None, serial_port=self.p("serial_port") or None,
             host=self.p("tcp_host") or None, port=int(self.p("tcp_port")) or None,
-            baudrate=int(self.p("baudrate")) or None,
+            baudrate=int(self.p("baudrate")) or None, unit_id=int(self.p("unit_id")) or None,
             timeout_s=float(self.p("link_timeout_s")) or None,
             retries=None if int(self.p("link_retries")) < 0 else int(self.p("link_retries")))
 

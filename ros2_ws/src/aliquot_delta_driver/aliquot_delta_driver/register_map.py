@@ -335,3 +335,33 @@ def load_register_map(path: str | os.PathLike | None = None) -> RegisterMap:
     except yaml.YAMLError as exc:
         raise RegisterMapError(f"{p}: invalid YAML: {exc}") from None
     return parse_register_map(raw, p)
+
+
+def placeholder_points(rm: RegisterMap) -> list[str]:
+    """Names of the points the driver uses (bound to a role) still marked placeholder: true."""
+    used: list[str] = []
+    for v in rm.roles.values():
+        used += list(v) if isinstance(v, (list, tuple)) else [v]
+    return sorted({n for n in used if rm.points[n].placeholder})
+
+
+def check_placeholders(rm: RegisterMap, backend: str, accept: bool) -> str | None:
+    """Refuse a modbus backend on a map with placeholder addresses unless accept (accept_placeholder_register_map).
+
+    Returns None when the map is free of placeholders or the backend does not use it (sim), a warning to log
+    when placeholders are accepted (the emulated cell, whose emulator reads the same map), and raises
+    RegisterMapError otherwise: real hardware written at invented addresses is never tried by default.
+    """
+    if backend != "modbus":
+        return None
+    ph = placeholder_points(rm)
+    if not ph:
+        return None
+    where = str(rm.path) if rm.path else "the register map"
+    text = (f"{len(ph)} register-map point(s) in {where} are placeholders (placeholder: true): "
+            f"{', '.join(ph)}")
+    if accept:
+        return text + "; accepted (accept_placeholder_register_map: true): only for the device emulator"
+    raise RegisterMapError(text + ". Take every address from the GSK controller's manual and set placeholder: "
+                           "false point by point; only the device emulator may run on placeholders "
+                           "(accept_placeholder_register_map: true)")

@@ -4,6 +4,8 @@ import ast
 import re
 from pathlib import Path
 
+import yaml
+
 PKG = Path(__file__).resolve().parents[1]
 SRC = PKG.parent
 
@@ -36,3 +38,29 @@ def test_launch_file_compiles_and_names_real_executables():
     assert sorted(cmds) == ["aubo_emulator", "delta_emulator"]
     assert "aubo_emulator" in scripts["aliquot_aubo_driver"] and "delta_emulator" in scripts["aliquot_delta_driver"]
     assert "launch/*.py" in (PKG / "setup.py").read_text()
+
+
+def test_real_cell_launch_uses_the_hardware_overlay_and_no_emulator():
+    path = PKG / "launch" / "real_cell.launch.py"
+    text = path.read_text()
+    tree = ast.parse(text, filename=str(path))
+    compile(tree, str(path), "exec")
+    scripts = _console_scripts()
+    nodes = []
+    for call in ast.walk(tree):
+        if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "Node":
+            kw = {k.arg: k.value for k in call.keywords}
+            nodes.append((kw["package"].value, kw["executable"].value, ast.unparse(kw["parameters"])))
+    assert {e for _, e, _ in nodes} == {"delta_driver", "aubo_driver", "coordinator", "sequencer", "recorder",
+                                        "contact_monitor", "zones_publisher"}
+    for pkg, exe, params in nodes:
+        assert exe in scripts[pkg], f"{pkg} declares no console script {exe}"
+        if exe.endswith("_driver"):
+            # The overlay comes last, so it wins; the real drivers never autostart and never run sim.
+            assert params.endswith(f"_hw('{exe}.yaml')]"), params
+    assert "emulator" not in "".join(e for _, e, _ in nodes) and "sim_vision" not in text.split('"""', 2)[2]
+    hw = PKG / "config" / "hardware"
+    for drv in ("delta_driver", "aubo_driver"):
+        sec = next(iter(yaml.safe_load((hw / f"{drv}.yaml").read_text()).values()))["ros__parameters"]
+        assert sec["backend"] in ("modbus", "arcs") and sec["autostart"] is False
+    assert "config/hardware/*.yaml" in (PKG / "setup.py").read_text()
