@@ -211,10 +211,15 @@ def test_reset_forgets_tubes_and_diagnostics_report(graph):
                                           tube_id="after-bad").to_json())
     assert probe.until(lambda: len(probe.rejections) > k)
     assert "unknown tube" in probe.rejections[-1].reason
-    assert probe.until(lambda: any(s.name == "/aliquot/coordinator" for d in probe.diags for s in d.status),
-                       5.0)
-    st = [s for d in probe.diags for s in d.status if s.name == "/aliquot/coordinator"][-1]
-    vals = {kv.key: kv.value for kv in st.values}
+    # The status is periodic (1 s): wait for one published after the rejection, not the last one before it.
+    n_diag = len(probe.diags)
+
+    def latest():
+        sts = [s for d in probe.diags[n_diag:] for s in d.status if s.name == "/aliquot/coordinator"]
+        return {kv.key: kv.value for kv in sts[-1].values} if sts else None
+
+    assert probe.until(lambda: latest() is not None, 5.0)
+    vals = latest()
     assert {"plans", "rejected", "predictor_mean_abs_error_s", "predictor_scale", "delta_state"} <= set(vals)
     assert int(vals["rejected"]) >= 1
     assert proc.poll() is None

@@ -28,6 +28,7 @@ from aliquot_planner.cell import contact
 from aliquot_planner.cell.params import aubo_base_from_zones
 from aliquot_planner.config import load_cell_config, repo_root
 from aliquot_planner.kinematics import aubo as ak
+from aliquot_planner.nodes.params.contact_monitor import SCHEMA
 from aliquot_planner.nodes.runtime import spin_until_signal
 
 DELTA_JOINTS = ("theta1", "theta2", "theta3")
@@ -39,11 +40,7 @@ class ContactMonitor(Node):
     def __init__(self, **kwargs):
         kwargs.setdefault("namespace", names.NAMESPACE)
         super().__init__("contact_monitor", **kwargs)
-        d = self.declare_parameter
-        d("cell_config", "")                  # '' = config/cell.yaml of the checkout
-        d("zones_dir", "build/zones")         # the AUBO base O from zones.json (placement)
-        d("aubo_base_m", [-0.25, 0.0, -1.13])  # used only when zones.json is absent
-        d("publish_period_s", 0.5)
+        SCHEMA.declare(self)
         v = lambda k: self.get_parameter(k).value  # noqa: E731
         self.cell = load_cell_config(v("cell_config") or None)
         zdir = v("zones_dir")

@@ -29,6 +29,7 @@ from aliquot_planner.interaction.core import CoordinatorCore, CoreConfig
 from aliquot_planner.interaction.decision import DecisionConfig
 from aliquot_planner.interaction.predictor import DelayPredictor
 from aliquot_planner.interaction.timing import Timing
+from aliquot_planner.nodes.params.coordinator import SCHEMA
 from aliquot_planner.nodes.runtime import spin_until_signal
 
 
@@ -37,23 +38,7 @@ class Coordinator(Node):
 
     def __init__(self, **kwargs):
         super().__init__("coordinator", **kwargs)
-        d = self.declare_parameter
-        d("cell_config", "")                 # '' = the checkout's config/cell.yaml
-        d("mode", "motion")                  # relocation mode when the delta is late: stop | motion
-        d("delay_tolerance_s", 0.2)          # a predicted delay up to this is no delay [s]
-        d("min_saving_s", 0.05)              # a relocation must save at least this [s]
-        d("comotion", True)                  # mode motion: keep moving together while aspirating
-        d("saving_reference", "line")        # line | small_tubes: the delta's next site for saved_s
-        d("stale_after_s", 5.0)              # refuse events older than this [s]
-        d("future_tolerance_s", 0.5)         # refuse events stamped further ahead than this [s]
-        d("status_timeout_s", 2.0)           # a robot status older than this is not used [s]
-        d("replan_eps_s", 0.02)              # republish when the meeting time moves more than this [s]
-        d("replan_eps_m", 0.001)             # ... or the point moves more than this [m]
-        d("max_tubes", 64)                   # photographed tubes remembered
-        d("predictor_window", 20)            # (prediction, actual) pairs the predictor learns from
-        d("predictor_prior_weight_s2", 25.0) # weight of the prior scale 1 [s²]
-        d("diagnostics_period_s", 1.0)
-        d("experiment_release_delay_s", -1.0)  # experiments: release t0 this long after the photograph (<0 = off)
+        SCHEMA.declare(self)
         v = lambda name: self.get_parameter(name).value  # noqa: E731
         cell = load_cell_config(v("cell_config") or None)
         cfg = CoreConfig(

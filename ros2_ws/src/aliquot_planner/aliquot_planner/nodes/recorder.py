@@ -18,6 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from aliquot_msgs_py import diagnostics, names
 from aliquot_msgs_py.qos import DIAGNOSTICS_QOS, qos_for
+from aliquot_planner.nodes.params.recorder import SCHEMA
 from aliquot_planner.nodes.runtime import spin_until_signal
 from aliquot_planner.recording import qos as bagqos
 from aliquot_planner.recording.flush import FlushPolicy
@@ -42,15 +43,7 @@ class Recorder(Node):
 
     def __init__(self, **kwargs):
         super().__init__("recorder", **kwargs)
-        self.declare_parameter("bag_path", "")                 # '' = build/bags/<UTC date-time>
-        self.declare_parameter("namespace", names.NAMESPACE)   # every topic under it is recorded
-        self.declare_parameter("extra_topics", [names.DIAGNOSTICS])
-        self.declare_parameter("discovery_period_s", 0.5)
-        self.declare_parameter("flush_period_s", 0.5)          # (0, 1]: a SIGKILL loses at most this
-        self.declare_parameter("fsync", True)
-        self.declare_parameter("diagnostics_period_s", 1.0)
-        self.declare_parameter("max_bag_size_bytes", 0)        # start a new bag beyond this MCAP size (0 = never)
-        self.declare_parameter("max_bag_duration_s", 0.0)      # ... or this much receive time (0 = never)
+        SCHEMA.declare(self)
         p = self.get_parameter
         path = p("bag_path").value or str(default_bag_path())
         self.namespace = p("namespace").value

@@ -47,6 +47,7 @@ from aliquot_planner.cell import joints
 from aliquot_planner.cell.experiments import load_setup
 from aliquot_planner.config import load_cell_config, repo_root
 from aliquot_planner.kinematics import aubo as ak
+from aliquot_planner.nodes.params.sequencer import SCHEMA
 
 FINAL = ("succeeded", "refused", "aborted", "stopped")
 #: Joint names of the drivers' JointTrajectory (delta: aliquot_delta_driver's theta1..3; AUBO: the arm's).
@@ -79,25 +80,7 @@ class Sequencer(Node):
     def __init__(self, **kwargs):
         kwargs.setdefault("namespace", names.NAMESPACE)
         super().__init__("sequencer", **kwargs)
-        d = self.declare_parameter
-        d("cell_config", "")
-        d("zones_dir", "build/zones")
-        d("params_file", "")               # the cycle model's file ('' = config/sequencer.yaml); see below
-        d("strategy", "photo")
-        d("delay_s", 0.0)
-        d("cycles", 1)
-        d("time_scale", 1.0)
-        d("autostart", False)
-        d("sample_dt_s", 0.05)
-        d("motion_timeout_margin_s", 5.0)
-        d("event_timeout_s", 20.0)
-        d("scenario_timeout_s", 5.0)
-        d("aubo_joint_speed_rad_s", 1.0)   # the AUBO driver's max_joint_speed_rad_s (its moveJoint v)
-        d("aubo_joint_accel_rad_s2", 3.0)  # the AUBO driver's max_joint_accel_rad_s2 (its moveJoint a)
-        d("aubo_max_points", 64)           # the AUBO driver's max_points
-        d("goto_speed_rad_s", 0.4)         # joint speed of the moves to the scripts' start poses
-        d("results_file", "")              # JSON of each run's marks and cycle times ('' = none)
-        d("tube_prefix", "")               # only photographs whose tube_id starts with this are used
+        SCHEMA.declare(self)
         self.cell = load_cell_config(self.p("cell_config") or None)
         self.guard = None
         self.guard_error = ""

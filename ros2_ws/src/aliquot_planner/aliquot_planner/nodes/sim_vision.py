@@ -13,25 +13,11 @@ from std_msgs.msg import String
 
 from aliquot_msgs_py import names, payloads
 from aliquot_msgs_py.qos import EVENTS_QOS, qos_for
+from aliquot_planner.nodes.params.sim_vision import SCHEMA
 from aliquot_planner.nodes.runtime import spin_until_signal
 from aliquot_planner.vision.toolpoint import tube_mouth
 from aliquot_planner.vision.trigger import PhotoTrigger
 from aliquot_planner.vision.tubes import SeededModel, file_tubes, load_tubes, seeded_tubes
-
-_MODEL_DEFAULTS = SeededModel()
-
-
-def _grip_defaults() -> tuple[float, float]:
-    """The sequencer's gripper geometry defaults (CycleParams), so both place the tube the same way."""
-    try:
-        from aliquot_planner.cell.params import CycleParams
-        p = CycleParams()
-        return float(p.gripper_offset_m), float(p.grip_below_mouth_m)
-    except Exception:  # the sequencer's package part is absent: its documented values
-        return 0.30, 0.02
-
-
-_GRIP = _grip_defaults()
 
 
 class SimVision(Node):
@@ -40,26 +26,7 @@ class SimVision(Node):
     def __init__(self, **kwargs):
         kwargs.setdefault("namespace", names.NAMESPACE)
         super().__init__("sim_vision", **kwargs)
-        d = self.declare_parameter
-        d("source", "seeded")            # seeded | file
-        d("seed", 0)
-        d("tubes_file", "")              # YAML or CSV, for source=file
-        d("repeat", True)                # source=file: start again after the last tube
-        d("tube_id_prefix", "T")
-        d("cell_config", "")             # '' = config/cell.yaml of the checkout (for layout.photo_point_m)
-        d("photo_point_m", [0.0])        # [x, y, z] in `cell`; [0.0] (one value) = take it from cell.yaml
-        d("tolerance_m", 0.01)
-        d("rearm_m", 0.03)
-        d("settle_s", 0.0)
-        d("tool_point", "tube_mouth")    # tube_mouth (from pose_m and the joints) | pose (pose_m as it is)
-        d("gripper_offset_m", _GRIP[0])  # must equal the sequencer's (config/sequencer.yaml)
-        d("grip_below_mouth_m", _GRIP[1])
-        d("recheck_period_s", 0.1)       # re-feed the last status so settle_s elapses without new messages
-        for key in ("surface_min_m", "surface_max_m", "top_fraction_min_m", "top_fraction_max_m",
-                    "bore_radius_m", "boundary_margin_m"):
-            d(key, float(getattr(_MODEL_DEFAULTS, key)))
-        d("aliquot_volumes_m3", list(_MODEL_DEFAULTS.aliquot_volumes_m3))
-        d("max_aliquots", _MODEL_DEFAULTS.max_aliquots)
+        SCHEMA.declare(self)
         v = lambda k: self.get_parameter(k).value  # noqa: E731
         point = list(v("photo_point_m"))
         if len(point) != 3:

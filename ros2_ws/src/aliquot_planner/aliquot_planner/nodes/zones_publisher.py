@@ -20,6 +20,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from aliquot_msgs_py import diagnostics, names, qos
 from aliquot_planner.config import load_cell_config, repo_root
+from aliquot_planner.nodes.params.zones_publisher import SCHEMA
 from aliquot_planner.nodes.runtime import spin_until_signal
 from aliquot_planner.zones import artifact, serial
 from aliquot_planner.zones.scenarios import AUBO_CONTEXTS
@@ -63,13 +64,7 @@ class ZonesPublisher(Node):
 
     def __init__(self, **kwargs):
         super().__init__("zones_publisher", **kwargs)
-        d = self.declare_parameter
-        d("artifact_dir", "")            # '' = <checkout>/build/zones
-        d("cell_config", "")             # '' = the checkout's config/cell.yaml
-        d("frame_id", names.FRAME_CELL)
-        d("zones", ["delta_home_B", "delta_dosing_B", "delta_B", "table"])
-        d("colors", [0.6, 0.2, 0.7, 0.5])
-        d("republish_period_s", 0.0)
+        SCHEMA.declare(self)
         gp = self.get_parameter
         art_dir = gp("artifact_dir").value or str(repo_root() / "build" / "zones")
         cell = load_cell_config(gp("cell_config").value or None)

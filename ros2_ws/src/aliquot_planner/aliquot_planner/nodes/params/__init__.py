@@ -1,0 +1,1 @@
+"""Each planner node's parameter schema (aliquot_planner.paramschema), one module per node."""
