@@ -23,7 +23,7 @@ $(STAMP): requirements.txt constraints.txt $(wildcard ros2_ws/src/*/setup.py) $(
 	@touch $(STAMP)
 
 lint: $(STAMP)
-	$(ENV) ruff check ros2_ws/src tests bench
+	$(ENV) ruff check ros2_ws/src tests bench docs
 
 zones: $(STAMP)
 	$(ENV) aliquot zones build --config config/cell.yaml --out build/zones --if-stale

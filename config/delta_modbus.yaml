@@ -1,5 +1,5 @@
 # Modbus register map of the GSK C4-1100 delta controller: SITE CONFIGURATION, not code.
-# Nothing public documents GSK's registers (shared/reference/PROTOCOLS.md §2). EVERY ADDRESS BELOW IS A
+# Nothing public documents GSK's registers (docs/bringup.md). EVERY ADDRESS BELOW IS A
 # PLACEHOLDER (placeholder: true) chosen for the emulator; replace them from the lab's GSK manual and set
 # placeholder: false point by point. The driver (aliquot_delta_driver.modbus_backend) and the device
 # emulator (delta_emulator) both load this file, so they cannot drift apart.

@@ -48,7 +48,7 @@ def test_official_sdk_connects_logs_in_reads_and_moves():
             cl.disconnect()
         logins = emu.state()["logins"]
         assert logins and logins[0]["user"] == user and logins[0]["ok"]
-        # The SDK sends a hex token derived from the password, never the password itself (PROTOCOLS §1.2).
+        # The SDK sends a hex token derived from the password, never the password itself (the package README, login).
         assert logins[0]["secret_is_hex"] and logins[0]["secret_len"] > 2 * len(password)
         assert logins[0]["version"] == "0.24.0"
         rec = emu.motions()

@@ -56,12 +56,12 @@ class CycleParams:
     # late, and a motion is reported finished this long after its planned end (driver settle + status).
     handshake_s: float = 0.0
     motion_latency_s: float = 0.0
-    # Scenario rule (DESIGN.md): the delta leaves for the dosing zone only when the AUBO has left the
+    # Scenario rule (docs/protocols.md): the delta leaves for the dosing zone only when the AUBO has left the
     # interaction line, if true; otherwise at once after withdrawal.
     dosing_waits_for_aubo: bool = False
     # The AUBO goes back to the new-tube rack only once the delta has left the dosing and tip-drop sites.
     aubo_return_waits_for_delta: bool = True
-    # Use the `dosing` scenario while the delta doses (DESIGN.md); false runs those phases in `interaction`.
+    # Use the `dosing` scenario while the delta doses (docs/protocols.md); false runs those phases in `interaction`.
     use_dosing_scenario: bool = True
 
     @classmethod

@@ -8,7 +8,7 @@ Zone semantics (per scenario; arrays of zones.npz, all over the artifact's grid,
   The table's cells are removed from all three.
 * AUBO, keep-OUT: no spherocylinder cell of any link of any sample may lie in C_s — home: delta home zone ∪
   table; dosing: delta dosing zone ∪ table; interaction: the table only (safety there comes from sequencing,
-  DESIGN.md). The base O→D and shoulder D→E links stand on the table at fixed heights and are exempt from the
+  docs/protocols.md). The base O→D and shoulder D→E links stand on the table at fixed heights and are exempt from the
   table. When carrying, every sample must also meet the orientation limit: Eq. 16 ('rack', α ≤ δα) or Eq. 17
   ('tube', |α - π/2| ≤ δβ).
 A path (M, n_joints) [rad] is interpolated linearly in joint space so that no link point moves more than δ/2

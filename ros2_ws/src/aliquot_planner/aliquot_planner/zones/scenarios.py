@@ -7,7 +7,7 @@ for the guard both are built from the positions whose links clear the table, wit
 the lattice margin (zones.json guard_link_margin_m) so that positions between lattice points are covered,
 and the table's cells are removed.
 AUBO, keep-OUT (no link cell may be inside):      home → delta home zone ∪ table, dosing → the guard's delta
-dosing zone ∪ table, interaction → table only (safety there comes from sequencing, DESIGN.md).
+dosing zone ∪ table, interaction → table only (safety there comes from sequencing, docs/protocols.md).
 Table 1 and the figures use the paper's zones (delta_home_B, delta_dosing_B, delta_B) without the margin.
 """
 from __future__ import annotations
