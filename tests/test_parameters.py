@@ -140,7 +140,7 @@ def test_running_nodes_serve_descriptors_and_refuse_bad_values(ctx, zones_dir):
         d = {x.name: x for x in r.descriptors}
         assert d["delay_tolerance_s"].description.endswith("[s]") and d["delay_tolerance_s"].read_only
         fr = d["delay_tolerance_s"].floating_point_range[0]
-        assert (fr.from_value, fr.to_value) == (0.0, 60.0)
+        assert (fr.from_value, fr.to_value) == (0.0, 1e6)
         assert d["max_tubes"].integer_range[0].to_value == 10000 and "stop, motion" in d["mode"].additional_constraints
 
         def set_(node_name, name, ptype, **val):
@@ -161,3 +161,19 @@ def test_running_nodes_serve_descriptors_and_refuse_bad_values(ctx, zones_dir):
         ex.shutdown()
         for n in (coord, seq, probe):
             n.destroy_node()
+
+
+def test_the_demos_coordinator_overrides_are_in_range(tmp_path):
+    """The demo passes -p overrides per strategy (a 1e6 s tolerance = never relocate): each one is declared
+    and in range, or the coordinator would refuse to start in the middle of `make demo`."""
+    from aliquot_planner.cell.cycle import STRATEGIES
+    from aliquot_planner.demo import coordinator_overrides
+
+    s = paramschema.schemas()["coordinator"]
+    for strategy in STRATEGIES:
+        for delay in (0.0, 2.0, 9.0):
+            for o in coordinator_overrides(strategy, delay, 2.0, tmp_path / "cell.yaml"):
+                k, v = o.split(":=", 1)
+                assert k in s.by_name, o
+                val = yaml.safe_load(v) if k != "cell_config" else v
+                assert not s.by_name[k].problem(val), f"{strategy}: {o}: {s.by_name[k].problem(val)}"

@@ -5,7 +5,8 @@ SCHEMA = Schema("coordinator", (
     Param("cell_config", "", "cell.yaml path ('' = the checkout's config/cell.yaml); timing and layout"),
     Param("mode", "motion", "relocation mode when the delta is late: stop (Sect. 6.2) or motion (6.3)",
           choices=("stop", "motion")),
-    Param("delay_tolerance_s", 0.2, "a predicted delay up to this is no delay (below the timing noise)", "s", 0.0, 60.0),
+    Param("delay_tolerance_s", 0.2, "a predicted delay up to this is no delay (below the timing noise); "
+          "1e6 = never relocate (the photo strategy)", "s", 0.0, 1e6),
     Param("min_saving_s", 0.05, "a relocation saving less than this does not pay (keep the photo point)", "s",
           0.0, 60.0),
     Param("comotion", True, "mode motion: the tube keeps moving while the delta aspirates"),
