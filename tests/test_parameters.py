@@ -23,14 +23,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def declared(node: str) -> set[str]:
     """The parameters a node declares: its schema; the drivers' PARAMS tables until their shells use one."""
-    if node in paramschema.NODES:
-        return set(paramschema.schemas()[node].names())
+    registered = paramschema.schemas()
+    if node in registered:
+        return set(registered[node].names())
     if node == "delta_driver":
         from aliquot_delta_driver import node as dn
-        return set(getattr(dn, "SCHEMA", None).names() if hasattr(dn, "SCHEMA") else dn.PARAMS)
+        return set(dn.PARAMS)
     if node == "aubo_driver":
         from aliquot_aubo_driver import node as an
-        return set(an.SCHEMA.names() if hasattr(an, "SCHEMA") else an.AuboDriverNode.PARAMS)
+        return set(an.AuboDriverNode.PARAMS)
     raise KeyError(node)
 
 
@@ -79,7 +80,7 @@ def test_every_declared_parameter_is_documented():
 
 def test_yaml_values_are_in_range():
     for f, node, _keys in yaml_sections():
-        if node not in paramschema.NODES or f.name == "demo.yaml":
+        if node not in paramschema.schemas() or f.name == "demo.yaml":
             continue
         doc = yaml.safe_load((ROOT / f).read_text())
         values = next(sec["ros__parameters"] for sec in doc.values() if isinstance(sec, dict))

@@ -181,9 +181,21 @@ class Schema:
         return "\n".join(rows)
 
 
+#: Entry-point group through which other packages register their nodes' schemas (name = node, value =
+#: "module:SCHEMA"), e.g. in a driver's setup.py:
+#: entry_points={'aliquot.parameters': ['delta_driver = aliquot_delta_driver.params:SCHEMA']}.
+GROUP = "aliquot.parameters"
+
+
 def schemas() -> dict[str, Schema]:
-    """Every registered node's schema (NODES), imported."""
-    return {n: importlib.import_module(m).SCHEMA for n, m in NODES.items()}
+    """Every node's schema: the planner's (NODES), then those other packages register under GROUP."""
+    from importlib.metadata import entry_points
+
+    out = {n: importlib.import_module(m).SCHEMA for n, m in NODES.items()}
+    for ep in sorted(entry_points(group=GROUP), key=lambda e: e.name):
+        if ep.name not in out:
+            out[ep.name] = ep.load()
+    return out
 
 
 HEADER = """# Parameters of every node
@@ -199,10 +211,11 @@ descriptions and ranges. Units are SI; paths that are relative resolve from the 
 
 DRIVERS_NOTE = """## Drivers
 
-The drivers' parameters (`/aliquot/delta_driver`, `/aliquot/aubo_driver`) are listed in their package READMEs
-and in `config/delta_driver.yaml` / `config/aubo_driver.yaml` with units and meaning; their node shells are
-being rewritten and will declare them through the same schema (`SCHEMA` in the node module, registered in
-`aliquot_planner.paramschema.NODES`). The real cell's overrides are `config/hardware/*.yaml` (see bringup.md).
+Until their node shells declare them through a schema of their own (registered under the entry-point group
+`aliquot.parameters`, which puts them on this page), the drivers' parameters (`/aliquot/delta_driver`,
+`/aliquot/aubo_driver`) are documented with units and meaning in `config/delta_driver.yaml` and
+`config/aubo_driver.yaml` and in their package READMEs. The real cell's overrides are `config/hardware/*.yaml`
+([bringup.md](bringup.md)).
 """
 
 
@@ -212,7 +225,8 @@ def document() -> str:
     for name, s in schemas().items():
         parts.append(f"## `/aliquot/{name}`\n\n{s.summary}\n\n{s.markdown()}\n" if s.summary else
                      f"## `/aliquot/{name}`\n\n{s.markdown()}\n")
-    parts.append(DRIVERS_NOTE)
+    if not {"delta_driver", "aubo_driver"} <= set(schemas()):
+        parts.append(DRIVERS_NOTE)
     return "\n".join(parts)
 
 
