@@ -72,6 +72,10 @@ def test_the_sequencer_params_file_only_adds_cycle_keys():
 def test_every_declared_parameter_is_documented():
     text = (ROOT / "docs" / "parameters.md").read_text()
     assert text == paramschema.document(), "docs/parameters.md is stale: run `python -m aliquot_planner.paramschema`"
+    for rel in paramschema.README_TABLES:
+        readme = (ROOT / rel).read_text()
+        assert readme == paramschema.fill_tables(readme), f"{rel}: parameter tables are stale: run " \
+                                                          "`python -m aliquot_planner.paramschema`"
     for node, s in paramschema.schemas().items():
         section = text.split(f"## `/aliquot/{node}`", 1)[1].split("\n## ", 1)[0]
         for p in s.params:

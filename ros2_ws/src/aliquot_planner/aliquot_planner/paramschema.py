@@ -6,13 +6,15 @@ with the reason (at start-up and on a live change), and renders the node's table
 Read-only parameters are read once at start (change them in config/<node>.yaml and restart); live ones are
 read where they are used and may be set on the running node (`ros2 param set`, or any SetParameters client).
 
-`python -m aliquot_planner.paramschema` rewrites docs/parameters.md from every registered schema (NODES).
+`python -m aliquot_planner.paramschema` rewrites docs/parameters.md from every registered schema and the tables
+in the package README (README_TABLES).
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import math
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -230,6 +232,24 @@ def document() -> str:
     return "\n".join(parts)
 
 
+#: Files whose `<!-- parameters: NODE -->` ... `<!-- /parameters -->` blocks get the node's table.
+README_TABLES = ("ros2_ws/src/aliquot_planner/README.md",)
+_BLOCK = re.compile(r"(<!-- parameters: (\w+) -->\n)(.*?)(<!-- /parameters -->)", re.S)
+
+
+def fill_tables(text: str) -> str:
+    """text with every parameters block replaced by its node's current table."""
+    all_ = schemas()
+
+    def repl(m):
+        node = m.group(2)
+        if node not in all_:
+            raise KeyError(f"parameters block for unknown node {node!r}")
+        return m.group(1) + all_[node].markdown() + "\n" + m.group(4)
+
+    return _BLOCK.sub(repl, text)
+
+
 def default_doc_path() -> Path:
     from aliquot_planner.config import repo_root
 
@@ -244,6 +264,12 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(document(), encoding="utf-8")
     print(out)
+    from aliquot_planner.config import repo_root
+
+    for rel in README_TABLES:
+        p = repo_root() / rel
+        p.write_text(fill_tables(p.read_text(encoding="utf-8")), encoding="utf-8")
+        print(p)
     return 0
 
 
