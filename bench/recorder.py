@@ -23,6 +23,7 @@ from aliquot_msgs_py.qos import STATE_QOS  # noqa: E402
 from aliquot_msgs_py.testing import Processes, wait_for  # noqa: E402
 from aliquot_planner.analysis import bagio  # noqa: E402
 from aliquot_planner.recording import recover  # noqa: E402
+from aliquot_planner.recording.split import SplitBagWriter, SplitPolicy  # noqa: E402
 from aliquot_planner.recording.topics import typestore  # noqa: E402
 from aliquot_planner.recording.writer import BagWriter  # noqa: E402
 
@@ -55,6 +56,21 @@ def writer_throughput(tmp: Path, n: int = 50_000) -> None:
     data = bagio.load(tmp / "w")
     dt = time.perf_counter() - t
     print(f"bag read+decode: {len(data.records)} messages in {dt:.2f} s = {len(data.records) / dt:,.0f} msg/s")
+
+
+def split_writer_throughput(tmp: Path, n: int = 50_000, max_bytes: int = 1 << 20) -> None:
+    """The splitting writer against the plain one: the cost of the size check per message and of a rotation."""
+    raw = _js_cdr(1)
+    t = time.perf_counter()
+    with SplitBagWriter(tmp / "s", SplitPolicy(max_bytes=max_bytes), fsync=True) as w:
+        w.add_topic("/aliquot/aubo/joint_states", "sensor_msgs/msg/JointState", [])
+        for i in range(n):
+            w.write("/aliquot/aubo/joint_states", i, raw)
+            if i % 2500 == 2499:
+                w.flush()
+    dt = time.perf_counter() - t
+    print(f"split writer: {n} JointState in {dt:.2f} s = {n / dt:,.0f} msg/s into {len(w.paths)} bags of "
+          f"<= {max_bytes / 2**20:.0f} MiB (+ one chunk), flush+fsync every 2500")
 
 
 def _recording(log: Path, topic: str) -> bool:
@@ -144,6 +160,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         writer_throughput(tmp)
+        split_writer_throughput(tmp)
         over_dds(tmp)
         sigkill_loss(tmp)
     return 0

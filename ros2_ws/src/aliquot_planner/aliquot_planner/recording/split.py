@@ -64,7 +64,9 @@ class SplitBagWriter:
         self.paths: list[Path] = []
         self._topics: dict[str, tuple[str, list[Qos]]] = {}
         self._latched_last: dict[str, tuple[int, bytes]] = {}
+        self._is_latched: dict[str, bool] = {}
         self.written = 0
+        self._split = policy.enabled
         self._start_ns: int | None = None
         self._bag = self._open(0)
 
@@ -102,21 +104,20 @@ class SplitBagWriter:
 
     def add_topic(self, topic: str, msgtype: str, offered_qos: list[Qos]):
         self._topics[topic] = (msgtype, list(offered_qos))
+        # Latched: every publisher offers transient local (what a late joiner gets the last sample of).
+        self._is_latched[topic] = bool(offered_qos) and all(q.durability.name == "TRANSIENT_LOCAL"
+                                                            for q in offered_qos)
         return self._bag.add_topic(topic, msgtype, offered_qos)
-
-    def _latched(self, topic: str) -> bool:
-        offered = self._topics[topic][1]
-        return bool(offered) and all(q.durability.name == "TRANSIENT_LOCAL" for q in offered)
 
     def write(self, topic: str, t_ns: int, raw: bytes) -> None:
         """Append one message; first start the next piece when the current one is full."""
-        if self.policy.full(self.size_bytes(), self._start_ns, t_ns):
+        if self._split and self.policy.full(self.size_bytes(), self._start_ns, t_ns):
             self.rotate()
         self._bag.write(topic, t_ns, raw)
         self.written += 1
         if self._start_ns is None:
             self._start_ns = int(t_ns)
-        if self._latched(topic):
+        if self._split and self._is_latched[topic]:
             self._latched_last[topic] = (int(t_ns), raw)
 
     def rotate(self) -> None:
