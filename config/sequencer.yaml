@@ -43,5 +43,7 @@ sequencer:
                                   # [real s]; measured in the emulated cell: +0.09..0.14 s per delta motion
                                   # (driver validation + ZoneGuard before the start, servo settle at the end)
     dosing_waits_for_aubo: false
+    aubo_leaves_after_delta: true # the AUBO takes the spent tube off the line once the delta reached the small
+                                  # tubes (leaving together, the tool passed the held tube's mouth 3 mm apart)
     use_dosing_scenario: false    # false: the cycle runs in `interaction` where it would switch to `dosing`
                                   # (the current dosing zone covers the AUBO's shoulder at the racks)  # the delta leaves the line for the dosing zone only after the AUBO left it

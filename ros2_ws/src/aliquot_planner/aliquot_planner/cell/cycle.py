@@ -421,6 +421,8 @@ def aubo_script(m: CycleModel):
             yield Move(mo.chain("turn_and_along_line", *lead, line) if lead else line, k)
             here = line.end
         yield Wait(("withdrawn", k))
+        if p.aubo_leaves_after_delta and not p.dosing_waits_for_aubo:
+            yield Wait(("delta_off_line", k))      # leaving together brings the tool to the tube's mouth
         above_spent = m.above(lay.spent_rack)
         yield Move(m.aubo_route("to_spent_rack", here, above_spent, (az_line, az_spent), carrying="tube",
                                 slow=False), k)
@@ -494,6 +496,7 @@ def delta_script(m: CycleModel):
         yield SetScenario(dosing, "tube")
         cur = last.end
         yield Move(m.delta_fly("to_small_tubes", cur, lay.small_tubes), k)
+        yield Signal(("delta_off_line", k))
         yield Mark("delta_at_dosing", k)
         yield Move(mo.hold("delta", "dispense", lay.small_tubes, m.dispense_s(info)), k)
         yield Move(m.delta_fly("to_used_tips", lay.small_tubes, lay.used_tips), k)

@@ -61,6 +61,11 @@ class CycleParams:
     dosing_waits_for_aubo: bool = False
     # The AUBO goes back to the new-tube rack only once the delta has left the dosing and tip-drop sites.
     aubo_return_waits_for_delta: bool = True
+    # The AUBO takes the spent tube off the line only once the delta has reached the small tubes: leaving
+    # together, the tube rises toward the rack's lift height while the tool descends to the small tubes' height,
+    # and the tool passed the tube's mouth 3 mm apart (contact monitor, payload included). Off the measured
+    # cycle (photograph -> delta at the small tubes); ignored when dosing_waits_for_aubo (the other order).
+    aubo_leaves_after_delta: bool = True
     # Use the `dosing` scenario while the delta doses (DESIGN.md); false runs those phases in `interaction`.
     use_dosing_scenario: bool = True
 
