@@ -147,9 +147,10 @@ def test_report_numbers_match_the_schedule(run):
     assert cs[1]["robots"]["delta"]["motions"] == 1
     assert cs[0]["robots"]["aubo"]["longest_wait_s"] == pytest.approx(3.0)
     # Margins: diagnostics 0.042 (t=2) and status extra 0.031 (t=4) in cycle 1; 0.027 (t=13) in cycle 2.
-    assert cs[0]["min_margin_m"] == pytest.approx(0.031) and cs[0]["robots"]["aubo"]["min_margin_m"] == pytest.approx(0.031)
-    assert cs[1]["min_margin_m"] == pytest.approx(0.027) and cs[2]["min_margin_m"] is None
-    assert rep["min_margin_m"] == {"aliquot/aubo_driver": pytest.approx(0.027),
+    assert cs[0]["min_zone_margin_m"] == pytest.approx(0.031)
+    assert cs[0]["robots"]["aubo"]["min_zone_margin_m"] == pytest.approx(0.031)
+    assert cs[1]["min_zone_margin_m"] == pytest.approx(0.027) and cs[2]["min_zone_margin_m"] is None
+    assert rep["min_zone_margin_m"] == {"aliquot/aubo_driver": pytest.approx(0.027),
                                    "aliquot/delta_driver": pytest.approx(0.042), "aubo": pytest.approx(0.031)}
     # Faults: rejection (9.0) and diagnostics error (10.0) in cycle 2; the delta FAULT (15.0) in cycle 3.
     assert [(f["kind"], f["t"]) for f in cs[1]["faults"]] == [("rejected", 9.0), ("diagnostics", 10.0)]

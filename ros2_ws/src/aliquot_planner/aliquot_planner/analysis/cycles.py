@@ -6,7 +6,11 @@ period of the repeating Figure 2 cycle, what Table 2 reports). The last cycle en
 after its start ends (the last MOVING -> other transition of either robot's status), or at the bag end
 if a robot is still MOVING; it is marked open (closed=False) and kept out of the per-strategy means.
 Robot timelines are the state segments of <robot>/status (a segment lasts from a status sample to the
-next sample with another state); a robot's wait is its IDLE time inside the cycle.
+next sample with another state); a robot's wait is its IDLE time inside the cycle. A motion is named by the
+cycle step it was (the sequencer's aliquot/sequencer/motion diagnostics), else by its command id.
+Margins: `min_zone_margin_m` are the zone margins the drivers report (keys ending in margin_m);
+`min_margin_m` is the least gap between the robots in the cycle (set by analysis.report from
+analysis.leastgap, the contact monitor's measure).
 """
 from __future__ import annotations
 
@@ -16,7 +20,7 @@ import statistics
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from aliquot_planner.analysis.events import Timeline, margins
+from aliquot_planner.analysis.events import Timeline, margins, motion_name
 
 ROBOTS = ("delta", "aubo")
 
@@ -29,6 +33,7 @@ class Segment:
     t1: float
     state: str
     command: str | None
+    motion: str | None = None      # the cycle step (e.g. to_meeting_point), or the command id when unnamed
 
     @property
     def duration(self) -> float:
@@ -45,7 +50,7 @@ class RobotCycle:
     longest_wait_s: float = 0.0
     fault_s: float = 0.0
     motions: int = 0             # distinct commands seen MOVING in the cycle
-    min_margin_m: float | None = None
+    min_zone_margin_m: float | None = None
 
 
 @dataclass
@@ -69,7 +74,8 @@ class Cycle:
     tips: int = 0
     scenarios: list[str] = field(default_factory=list)
     faults: list[dict[str, Any]] = field(default_factory=list)
-    min_margin_m: float | None = None
+    min_zone_margin_m: float | None = None
+    min_margin_m: float | None = None        # least gap between the robots [m] (analysis.report)
 
     @property
     def cycle_time_s(self) -> float:
@@ -98,8 +104,13 @@ def clip(segs: list[Segment], t0: float, t1: float) -> list[Segment]:
     for s in segs:
         a, b = max(s.t0, t0), min(s.t1, t1)
         if b > a:
-            out.append(Segment(a, b, s.state, s.command))
+            out.append(Segment(a, b, s.state, s.command, s.motion))
     return out
+
+
+def named(segs: list[Segment], tl: Timeline) -> list[Segment]:
+    """Segments with the cycle step of their command."""
+    return [Segment(s.t0, s.t1, s.state, s.command, motion_name(tl, s.command)) for s in segs]
 
 
 def strategy_of(plan) -> str:
@@ -125,7 +136,7 @@ def cycles(tl: Timeline, labels: dict[str, str] | None = None) -> list[Cycle]:
 
     labels (tube_id → strategy label, e.g. 'motion@4s' from the demo that ran it) overrides strategy_of.
     """
-    segs = {r: segments(tl.status.get(r, []), tl.end_s) for r in ROBOTS}
+    segs = {r: named(segments(tl.status.get(r, []), tl.end_s), tl) for r in ROBOTS}
     marg = margins(tl)
     out: list[Cycle] = []
     photos = tl.photos
@@ -152,10 +163,10 @@ def cycles(tl: Timeline, labels: dict[str, str] | None = None) -> list[Cycle]:
             rc.fault_s = sum(s.duration for s in rc.segments if s.state == "FAULT")
             rc.motions = len({s.command for s in rc.segments if s.state == "MOVING"})
             ms = [m for t, src, m in marg if src == r and inside(t)]
-            rc.min_margin_m = min(ms) if ms else None
+            rc.min_zone_margin_m = min(ms) if ms else None
             c.robots[r] = rc
         ms = [m for t, _src, m in marg if inside(t)]
-        c.min_margin_m = min(ms) if ms else None
+        c.min_zone_margin_m = min(ms) if ms else None
         c.tips = sum(1 for t, _ in tl.tips if inside(t))
         c.scenarios = [s.scenario for t, s in tl.scenarios if inside(t)]
         for r in ROBOTS:
@@ -187,6 +198,8 @@ def summary(cs: list[Cycle]) -> dict[str, dict[str, Any]]:
             "mean_wait_s": {r: statistics.fmean([c.robots[r].wait_s for c in group]) for r in ROBOTS},
             "faults": sum(len(c.faults) for c in group),
             "min_margin_m": min([c.min_margin_m for c in group if c.min_margin_m is not None], default=None),
+            "min_zone_margin_m": min([c.min_zone_margin_m for c in group if c.min_zone_margin_m is not None],
+                                     default=None),
         }
     return out
 

@@ -31,6 +31,27 @@ class Timeline:
     errors: list[tuple[float, str, str]] = field(default_factory=list)            # topic, reason
     counts: dict[str, int] = field(default_factory=dict)
     tracks: dict[str, list] = field(default_factory=dict)                          # set by report.analyse
+    motion_names: dict[tuple[int, int], str] = field(default_factory=dict)         # command id → cycle step
+
+
+MOTION_DIAG = "aliquot/sequencer/motion"
+
+
+def command_key(cmd: str | None) -> tuple[int, int] | None:
+    """A command id 'sec.nanosec' (zero-padded or not) as (sec, nanosec); None if it is not one."""
+    if not cmd or "." not in cmd:
+        return None
+    a, b = cmd.split(".", 1)
+    try:
+        return int(a), int(b)
+    except ValueError:
+        return None
+
+
+def motion_name(tl: Timeline, cmd: str | None) -> str | None:
+    """The cycle step a command was (the sequencer's motion name), else the raw command id."""
+    key = command_key(cmd)
+    return tl.motion_names.get(key, cmd) if key is not None else cmd
 
 
 _PAYLOAD_TOPICS = {
@@ -81,9 +102,14 @@ def timeline(bag: BagData) -> Timeline:
                 getattr(tl, attr).append((t, p))
         elif rec.topic == names.DIAGNOSTICS:
             for st in rec.msg.status:
+                vals = {kv.key: kv.value for kv in st.values}
+                if st.name == MOTION_DIAG:       # the sequencer names each motion it sends
+                    key = command_key(vals.get("command"))
+                    if key is not None and vals.get("name"):
+                        tl.motion_names[key] = vals["name"]
+                    continue
                 tl.diagnostics.append((t, {
-                    "name": st.name, "level": _level(st.level), "message": st.message,
-                    "values": {kv.key: kv.value for kv in st.values},
+                    "name": st.name, "level": _level(st.level), "message": st.message, "values": vals,
                 }))
     return tl
 

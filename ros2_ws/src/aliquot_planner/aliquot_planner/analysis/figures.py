@@ -13,6 +13,7 @@ from aliquot_planner.analysis.cycles import ROBOTS, Cycle  # noqa: E402
 from aliquot_planner.analysis.events import Timeline  # noqa: E402
 
 COLORS = {"MOVING": "tab:blue", "IDLE": "0.85", "FAULT": "tab:red"}
+ROBOT_COLORS = {"delta": "tab:blue", "aubo": "tab:orange"}
 MAX_CYCLES = 8
 
 
@@ -66,21 +67,21 @@ def interaction_curves(cs: list[Cycle], tl: Timeline, label: str, out: Path, tra
         tracks = {r: [(t, st.pose_m) for t, st in tl.status.get(r, []) if st.pose_m is not None] for r in ROBOTS}
     group = [c for c in cs if c.strategy == label][:MAX_CYCLES]
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    styles = {"delta": "-", "aubo": "--"}
+    styles = ("-", "--", ":", "-.")
     for k, c in enumerate(group):
-        color = f"C{k % 10}"
+        style = styles[k % len(styles)]
         for r in ROBOTS:
             pts = [(t - c.t_start, xyz[1]) for t, xyz in tracks.get(r, []) if c.t_start <= t <= c.t_end]
             if pts:
-                ax.plot([p[0] for p in pts], [p[1] for p in pts], styles[r], color=color, lw=1.2,
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], style, color=ROBOT_COLORS[r], lw=1.2,
                         marker=".", ms=3, label=f"{c.tube_id} {r}")
         meet = _meet_rel(c, tl)
         if meet is not None and c.point_m is not None:
-            ax.plot([meet], [c.point_m[1]], "o", color=color, ms=6)
+            ax.plot([meet], [c.point_m[1]], "o", color="k", ms=6, mfc="none")
     ax.set_xlabel("time since the tube was photographed [s]")
     ax.set_ylabel("y in cell [m]")
-    ax.set_title(f"Interaction curves, strategy {label} (solid delta, dashed AUBO, dot: planned meeting)",
-                 fontsize=9)
+    ax.set_title(f"Interaction curves, strategy {label} (blue delta, orange AUBO; one line style per tube; "
+                 "circle: planned meeting)", fontsize=9)
     if group:
         ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)

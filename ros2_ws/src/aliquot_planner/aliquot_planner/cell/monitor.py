@@ -66,6 +66,8 @@ class Tally:
     in_breach: bool = False
     max_gap_s: dict[str, float] = field(default_factory=lambda: {"delta": 0.0, "aubo": 0.0})
     events: list[Event] = field(default_factory=list)
+    keep_series: bool = False                     # offline: keep (t, least gap) of every covered instant
+    series: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
 
     def add(self, paired: pairing.Paired, ev, rows: np.ndarray, scenario: str, carrying: str) -> list[Event]:
         """Tally instants `rows` of a pairing, evaluated as ev (same rows, in order); returns the new episodes."""
@@ -80,6 +82,8 @@ class Tally:
         self.uncovered += int(np.count_nonzero(~covered))
         flat = ev.gaps.reshape(len(t), -1)
         valid = covered & np.isfinite(least)
+        if self.keep_series and np.any(valid):
+            self.series.append((t[valid], least[valid]))
         if np.any(valid):
             col = np.where(np.isnan(flat[valid]), np.inf, flat[valid]).min(axis=0)
             for k in np.nonzero(np.isfinite(col))[0]:
@@ -202,7 +206,7 @@ def analyse(model: ClearanceModel, series: dict[str, tuple[np.ndarray, np.ndarra
     """Offline: the whole of both series at once; the tally and each robot's sample gaps beyond max_gap_s."""
     clean = {r: pairing.clean(*series[r], JOINTS[r]) for r in pairing.ROBOTS}
     paired = pairing.pair(clean, max_gap_s)
-    tally = Tally(model.min_separation_m)
+    tally = Tally(model.min_separation_m, keep_series=True)
     evaluate(model, tally, paired, scenarios)
     gaps = {}
     if len(paired):

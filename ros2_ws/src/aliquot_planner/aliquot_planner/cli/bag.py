@@ -28,12 +28,18 @@ def _report(args: argparse.Namespace) -> int:
         from aliquot_planner.config import repo_root
 
         zones = repo_root() / "build" / "zones"
-    rep = report.write(bag, out, labels, zones if Path(zones).is_dir() else None)
+    rep = report.write(bag, out, labels, zones if Path(zones).is_dir() else None, args.config)
     print(f"{len(rep['cycles'])} cycles, {rep['messages']} messages, "
           f"{'complete' if rep['complete'] else 'UNFINISHED'} bag")
     for label, s in rep["summary"].items():
         mean = "-" if s["mean_cycle_s"] is None else f"{s['mean_cycle_s']:.2f} s"
         print(f"  {label}: {s['closed_cycles']} closed cycles, mean cycle {mean}, faults {s['faults']}")
+    g = rep["least_gap"]
+    least = "-" if g["min_gap_m"] is None else f"{g['min_gap_m'] * 1e3:.1f} mm"
+    at = g["min_at"] or {}
+    print(f"  least gap between the robots {least} ({at.get('delta_link', '-')}/{at.get('aubo_link', '-')}), "
+          f"{g['contacts']} contact(s), {g['breaches']} breach(es) of {g['min_separation_m'] * 1e3:.1f} mm, "
+          f"{g['uncovered_samples']} of {g['samples'] + g['uncovered_samples']} instants not covered")
     print(f"report: {out / 'report.md'}")
     return 0
 
@@ -94,6 +100,7 @@ def register(sub) -> None:
                    "inputs['strategy'], else its mode)")
     r.add_argument("--zones", help="zones artifact, for the AUBO track from joint states (default build/zones if "
                    "present; else the status poses)")
+    r.add_argument("--config", help="cell.yaml of the run (its geometry and payload; default config/cell.yaml)")
     r.set_defaults(func=_guarded(_report))
     i = bsub.add_parser("info", help="topics, types, counts and QoS of a bag")
     i.add_argument("bag")

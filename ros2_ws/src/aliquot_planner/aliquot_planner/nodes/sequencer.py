@@ -574,6 +574,11 @@ class Sequencer(Node):
             pt.time_from_start = Duration(sec=sec, nanosec=int(round((tk - sec) * 1e9)) % 1_000_000_000)
             msg.points.append(pt)
         key = (int(stamp.sec), int(stamp.nanosec))
+        # the motion's name under its command id, for the bag report (which names motions by their cycle step)
+        st = diagnostics.status("aliquot/sequencer/motion", diagnostics.OK, f"{robot} {name}",
+                                {"robot": robot, "command": payloads.command_id(stamp), "name": name,
+                                 "duration_s": f"{duration:.4f}"})
+        self.diag_pub.publish(diagnostics.array(stamp, st))
         self.traj_pub[robot].publish(msg)
         timeout = duration + float(self.p("motion_timeout_margin_s"))
 
