@@ -237,3 +237,87 @@ def test_aubo_track_from_joint_states(tmp_path):
     assert trk["aubo"][1][1] == pytest.approx(want, abs=1e-12)
     _trk, src = tracks.tracks(data, timeline(data), tmp_path / "nozones", g)
     assert src["aubo"] == "status"
+
+
+# ------------------------------------------------------------- motion names, the margin column, the colours
+def _js_named(t, robot, q):
+    from aliquot_planner.kinematics import aubo as ak
+
+    T = TS.types
+    sec = int(np.floor(T0 + t))
+    stamp = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(round((T0 + t - sec) * 1e9)))
+    jn = ["theta1", "theta2", "theta3"] if robot == "delta" else list(ak.JOINT_NAMES)
+    msg = T["sensor_msgs/msg/JointState"](header=T["std_msgs/msg/Header"](stamp=stamp, frame_id="cell"), name=jn,
+                                          position=np.asarray(q, np.float64), velocity=np.zeros(0), effort=np.zeros(0))
+    return TS.serialize_cdr(msg, "sensor_msgs/msg/JointState")
+
+
+def test_motions_are_named_by_their_cycle_step_and_the_margin_is_the_least_gap(tmp_path):
+    """Two cycles; the sequencer named its motions (aliquot/sequencer/motion); both robots' joint states give
+    the least gap between them, per cycle (the min margin column), the same as the monitor's core computes."""
+    from aliquot_planner.analysis import figures
+    from aliquot_planner.cell import joints
+    from aliquot_planner.cell.contact import ClearanceModel
+    from aliquot_planner.cell.params import CycleParams
+    from aliquot_planner.config import load_cell_config
+    from aliquot_planner.kinematics import delta as dk
+
+    cell = load_cell_config()
+    base = np.array([-0.25, 0.0, -1.13])
+    p = CycleParams(aubo_base_m=tuple(base), gripper_offset_m=cell.aubo.payload.gripper_length_m,
+                    grip_below_mouth_m=cell.aubo.payload.grip_below_mouth_m)
+    qa = joints.aubo_joints(np.array([[0.05, 0.25, -0.85]]), np.zeros(1), cell, p, None)[0]
+    tips = {1: [0.30, 0.25, -0.85], 2: [0.20, 0.25, -0.85]}          # cycle 2 nearer the held tube
+    qd = {k: dk.ik(np.array(v) + [0, 0, cell.delta.tool_length], cell.delta)[0] for k, v in tips.items()}
+    model = ClearanceModel(cell, base)
+    want = {k: float(model.evaluate(qd[k][None], qa[None], "tube").least[0]) for k in qd}
+    ids = {"d1": f"{int(T0) + 1}.000000000", "a1": f"{int(T0) + 1}.500000000", "d2": f"{int(T0) + 3}.000000000"}
+    msgs = [(0.0, ABS(names.SCENARIO), _string(payloads.Scenario(stamp_s=T0, scenario="interaction",
+                                                                 aubo_carrying="tube").to_json()))]
+    for t, tube in ((1.0, "A"), (3.0, "B")):
+        msgs.append((t, ABS(names.TUBE_PHOTOGRAPHED), _string(payloads.TubePhotographed(
+            tube_id=tube, stamp_s=T0 + t, levels_m=[0.08, 0.05], aliquot_count=1, aliquot_volume_m3=1e-7).to_json())))
+    for t, robot, state, cmd in ((0.5, "delta", "IDLE", None), (1.2, "delta", "MOVING", "d1"),
+                                 (1.4, "aubo", "MOVING", "a1"), (2.0, "delta", "IDLE", None),
+                                 (2.5, "aubo", "IDLE", None), (3.2, "delta", "MOVING", "d2"),
+                                 (3.8, "delta", "IDLE", None)):
+        msgs.append((t, ABS(names.robot_topic(robot, "status")), _string(payloads.RobotStatus(
+            robot=robot, stamp_s=T0 + t, state=state, enabled=True, connected=True, pose_m=[0.0, 0.2, -0.85],
+            active_command=ids.get(cmd)).to_json())))
+    for cmd, robot, name in (("d1", "delta", "to_meeting_point"), ("a1", "aubo", "turn_and_along_line"),
+                             ("d2", "delta", "to_small_tubes")):
+        t = float(ids[cmd].split(".")[0]) - T0 + float("0." + ids[cmd].split(".")[1])
+        msgs.append((t, names.DIAGNOSTICS, _diag(t, 0, "aliquot/sequencer/motion", f"{robot} {name}",
+                                                 {"robot": robot, "command": ids[cmd], "name": name})))
+    for k in range(200):
+        t = 0.02 * k
+        msgs.append((t, ABS(names.DELTA_JOINT_STATES), _js_named(t, "delta", qd[1 if t < 3.0 else 2])))
+    for k in range(80):
+        t = 0.05 * k + 0.01
+        msgs.append((t, ABS(names.AUBO_JOINT_STATES), _js_named(t, "aubo", qa)))
+    msgs.sort(key=lambda m: m[0])
+    w = BagWriter(tmp_path / "bag", fsync=False)
+    types = {ABS(names.DELTA_JOINT_STATES): "sensor_msgs/msg/JointState",
+             ABS(names.AUBO_JOINT_STATES): "sensor_msgs/msg/JointState",
+             names.DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"}
+    for t, topic, raw in msgs:
+        if w.connection(topic) is None:
+            w.add_topic(topic, types.get(topic, "std_msgs/msg/String"), [])
+        w.write(topic, int(round((T0 + t) * 1e9)), raw)
+    w.close()
+    rep, cs, tl = report.analyse(tmp_path / "bag")
+    c1, c2 = rep["cycles"]
+    assert [s["motion"] for s in c1["robots"]["delta"]["segments"] if s["state"] == "MOVING"] == ["to_meeting_point"]
+    assert [s["motion"] for s in c1["robots"]["aubo"]["segments"] if s["state"] == "MOVING"] == ["turn_and_along_line"]
+    assert [s["motion"] for s in c2["robots"]["delta"]["segments"] if s["state"] == "MOVING"] == ["to_small_tubes"]
+    # the margin column: each cycle's least gap (the delta nearer in cycle 2), the overall least the lesser
+    assert c1["min_margin_m"] == pytest.approx(want[1], abs=1e-9) and c2["min_margin_m"] == pytest.approx(want[2], abs=1e-9)
+    assert want[2] < want[1] and rep["least_gap_m"] == pytest.approx(want[2], abs=1e-9)
+    md = report.markdown(rep, [])
+    assert "[to_meeting_point]" in md and "[turn_and_along_line]" in md and ids["d1"] not in md
+    assert f"| {want[2] * 1e3:.1f} | 0 |" in md
+    # the interaction figure draws the two robots in two colours
+    fig = figures.interaction_figure(cs, tl, cs[0].strategy)
+    colours = {ln.get_label().split()[-1]: ln.get_color() for ln in fig.axes[0].get_lines() if ln.get_label()[0] != "_"}
+    assert colours == {"delta": figures.ROBOT_COLORS["delta"], "aubo": figures.ROBOT_COLORS["aubo"]}
+    assert figures.ROBOT_COLORS["delta"] != figures.ROBOT_COLORS["aubo"]

@@ -138,3 +138,27 @@ def test_report_numbers_match_the_bag(run):
                     if "cycle_s" in kv:
                         marks[int(kv["tube"])] = float(kv["cycle_s"])
     assert marks and all(abs(marks[int(k)] - v["cycle_s"]) < 1e-3 for k, v in results.items())
+
+
+def test_least_gap_is_the_stamp_paired_one_with_the_payload_and_above_the_limit(run, zones_dir):
+    """The demo's least_gap_m (the bag report's figure) within 0.5 mm of an independent stamp-paired
+    re-analysis of its own bag, payload included (analysis/regap.py; the AUBO base from the zones artifact),
+    and above the configured minimum separation; the monitor's interlock never fired."""
+    from aliquot_planner.analysis import regap
+    from aliquot_planner.cell.contact import min_separation
+    from aliquot_planner.cell.params import aubo_base_from_zones
+    from aliquot_planner.config import load_cell_config
+
+    _, out = run
+    rep = json.loads((out / "bag_report" / "report.json").read_text())
+    g = rep["least_gap"]
+    cell = load_cell_config(out / "cell_run.yaml")
+    base = aubo_base_from_zones(zones_dir, (-0.25, 0.0, -1.13))
+    ind = regap.recheck(out / "bag", cell, base, min_separation(cell), 0.1)
+    assert g["min_gap_m"] is not None and abs(g["min_gap_m"] - ind.min_gap_m) <= 5e-4, (g["min_at"], ind)
+    assert g["min_gap_m"] > min_separation(cell), g["min_at"]
+    assert g["breaches"] == 0 and g["contacts"] == 0
+    assert g["samples"] > 1000
+    assert "least_gap_m" in (out / "report.md").read_text() and rep["least_gap_m"] == g["min_gap_m"]
+    last = json.loads([m.data for t, _, m in _rosbags_messages(out / "bag") if t == names.absolute(names.CONTACTS)][-1])
+    assert last["breaches"] == 0 and last["protective_stops"] == 0

@@ -446,7 +446,22 @@ def run(argv: list[str] | None = None) -> int:
     table, worst = format_comparison(measured, des_table, strategies, delays)
     print(table)
     n_contacts = contacts.get("contacts")
-    log(f"contacts between the robots: {n_contacts} (least gap {contacts.get('min_gap_m')})")
+    log(f"contacts between the robots: {n_contacts} (monitor's least gap {contacts.get('min_gap_m')})")
+    # least_gap_m: the bag report's figure (the monitor's measure recomputed from the bag: stamp-paired, payload)
+    gap = read_least_gap(rep_dir)
+    contacts["least_gap_m"] = gap.get("min_gap_m")
+    contacts["least_gap"] = gap
+    if gap.get("min_gap_m") is None:
+        failures.append("the bag report gave no least gap between the robots")
+    else:
+        at = gap.get("min_at") or {}
+        log(f"least gap between the robots (bag, payload included): {gap['min_gap_m'] * 1e3:.1f} mm "
+            f"({at.get('delta_link')}/{at.get('aubo_link')}); separation limit {gap['min_separation_m'] * 1e3:.1f} mm")
+        if gap["min_gap_m"] < gap["min_separation_m"] or gap.get("breaches"):
+            failures.append(f"least gap {gap['min_gap_m'] * 1e3:.1f} mm is below the separation limit "
+                            f"{gap['min_separation_m'] * 1e3:.1f} mm ({gap.get('breaches')} breach(es))")
+    if contacts.get("breaches"):
+        failures.append(f"the contact monitor saw {contacts['breaches']} separation breach(es)")
     agree = float(cfg.get("agreement_pct", 5.0))
     if worst is not None and worst > agree:
         failures.append(f"measured cycle times differ from the DES by up to {worst:.1f} % (> {agree:g} %)")
@@ -487,6 +502,18 @@ def format_comparison(measured, des_table, strategies, delays) -> tuple[str, flo
     return "\n".join(lines), worst
 
 
+def read_least_gap(rep_dir: Path) -> dict:
+    """The bag report's least-gap figures (report.json least_gap: analysis.leastgap.of_bag), {} if absent."""
+    p = rep_dir / "report.json"
+    if not p.is_file():
+        return {}
+    return dict(json.loads(p.read_text()).get("least_gap") or {})
+
+
+def _mm(x) -> str:
+    return "-" if x is None else f"{x * 1e3:.1f}"
+
+
 def write_report(out: Path, table: str, contacts: dict, failures: list[str], rep_dir: Path, bag: Path, k: float,
                  n: int, elapsed: float) -> None:
     """build/demo/report.md: the table, the contact count, the bag and the bag report's figures."""
@@ -498,8 +525,11 @@ def write_report(out: Path, table: str, contacts: dict, failures: list[str], rep
           "The DES column again: `aliquot experiments --config build/demo/cell_run.yaml --params "
           f"build/demo/sequencer.yaml --tubes-file build/demo/tubes.yaml --tubes {n} --time-scale {k:g} "
           "--delays 2 4` (cell_run.yaml = cell.yaml with config/demo.yaml's layout_override).", "",
-          f"Contacts between the robots' links: **{contacts.get('contacts')}** (least gap "
+          f"Contacts between the robots' links: **{contacts.get('contacts')}** (the monitor's least gap "
           f"{contacts.get('min_gap_m')} m, {contacts.get('samples')} samples).", "",
+          f"Least gap between the robots, payload included (from the bag, stamp-paired: `least_gap_m`): "
+          f"**{_mm(contacts.get('least_gap_m'))} mm** (separation limit "
+          f"{_mm((contacts.get('least_gap') or {}).get('min_separation_m'))} mm).", "",
           f"Bag: `{bag}` (rosbag2 MCAP). Bag report: `{rep_dir}`.", "",
           f"Result: {'OK' if not failures else 'FAILED'}; {elapsed:.0f} s.", ""]
     md += [f"- FAILED: {f}" for f in failures]

@@ -59,10 +59,19 @@ def timeline_chart(cs: list[Cycle], tl: Timeline, label: str, out: Path) -> Path
 
 
 def interaction_curves(cs: list[Cycle], tl: Timeline, label: str, out: Path, tracks=None) -> Path:
-    """y of both robots' tool points against time, with the planned meeting point/time.
+    """y of both robots' tool points against time, with the planned meeting point/time; written as a PNG.
 
     tracks: robot → [(t, xyz)] (analysis.tracks); default: the status pose_m samples.
     """
+    fig = interaction_figure(cs, tl, label, tracks)
+    path = out / f"interaction_{_slug(label)}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def interaction_figure(cs: list[Cycle], tl: Timeline, label: str, tracks=None):
+    """The interaction curves' figure: each robot in its colour (ROBOT_COLORS), one line style per tube."""
     if tracks is None:
         tracks = {r: [(t, st.pose_m) for t, st in tl.status.get(r, []) if st.pose_m is not None] for r in ROBOTS}
     group = [c for c in cs if c.strategy == label][:MAX_CYCLES]
@@ -86,7 +95,4 @@ def interaction_curves(cs: list[Cycle], tl: Timeline, label: str, out: Path, tra
         ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    path = out / f"interaction_{_slug(label)}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig

@@ -76,6 +76,40 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _gap(args: argparse.Namespace) -> int:
+    from aliquot_planner.analysis import bagio, leastgap, regap
+    from aliquot_planner.config import load_cell_config
+
+    bag = Path(args.bag)
+    if not bag.exists():
+        print(f"aliquot bag gap: {bag}: no such bag", file=sys.stderr)
+        return 2
+    cell = load_cell_config(args.config)
+    zones = Path(args.zones) if args.zones else None
+    g, _ = leastgap.analyse(bagio.load(bag), cell, zones if zones is not None and zones.is_dir() else None)
+    ind = regap.recheck(bag, cell, g["aubo_base_m"], g["min_separation_m"], g["max_pair_gap_limit_s"])
+    out = {"least_gap_m": g["min_gap_m"], "min_at": g["min_at"], "independent_m": ind.min_gap_m,
+           "independent_at": {"t_s": ind.t_s, "delta_link": ind.delta_link, "aubo_link": ind.aubo_link},
+           "difference_m": (None if g["min_gap_m"] is None else abs(g["min_gap_m"] - ind.min_gap_m)),
+           "min_separation_m": g["min_separation_m"], "aubo_base_m": g["aubo_base_m"],
+           "aubo_base_from": g["aubo_base_from"], "instants": g["samples"], "uncovered": g["uncovered_samples"],
+           "independent_instants": ind.evaluated, "independent_left_out": ind.left_out,
+           "min_bore_clearance_m": g["min_bore_clearance_m"], "independent_bore_m": ind.min_bore_m}
+    if args.json:
+        import json
+
+        print(json.dumps(out, indent=1))
+    else:
+        at = g["min_at"] or {}
+        mm = lambda x: "-" if x is None else f"{x * 1e3:.2f} mm"  # noqa: E731
+        print(f"least gap {mm(g['min_gap_m'])} ({at.get('delta_link')}/{at.get('aubo_link')}, scenario "
+              f"{at.get('scenario')}, carrying {at.get('carrying')}); independent {mm(ind.min_gap_m)} "
+              f"({ind.delta_link}/{ind.aubo_link}); difference {mm(out['difference_m'])}; separation limit "
+              f"{mm(g['min_separation_m'])}; {g['samples']} instants ({g['uncovered_samples']} not covered), "
+              f"base {g['aubo_base_from']}")
+    return 0
+
+
 def _guarded(func):
     """Run a subcommand; a missing or unreadable bag is a one-line error (exit 2), not a traceback."""
     def run(args: argparse.Namespace) -> int:
@@ -102,6 +136,13 @@ def register(sub) -> None:
                    "present; else the status poses)")
     r.add_argument("--config", help="cell.yaml of the run (its geometry and payload; default config/cell.yaml)")
     r.set_defaults(func=_guarded(_report))
+    g = bsub.add_parser("gap", help="least gap between the robots (the monitor's measure) beside an independent "
+                        "re-analysis of the same bag")
+    g.add_argument("bag", help="bag directory")
+    g.add_argument("--zones", help="zones artifact for the AUBO base when the bag's monitor did not record it")
+    g.add_argument("--config", help="cell.yaml of the run (default config/cell.yaml)")
+    g.add_argument("--json", action="store_true")
+    g.set_defaults(func=_guarded(_gap))
     i = bsub.add_parser("info", help="topics, types, counts and QoS of a bag")
     i.add_argument("bag")
     i.set_defaults(func=_guarded(_info))
