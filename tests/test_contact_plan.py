@@ -1,0 +1,83 @@
+"""The demo's cycle, simulated (DES) on its layout and measured as the contact monitor measures the cell: both
+robots' joints sampled as the drivers publish them (delta 50 Hz, AUBO 20 Hz), paired by stamp, the AUBO's payload
+switched by the scenario, the meeting rule. Every strategy keeps the payload clear by the configured separation,
+also with the AUBO's stamps off by 50 ms; their simultaneous departures (delta to the small tubes, AUBO to the spent
+rack) did not: the AUBO now leaves the line once the delta has reached the small tubes (aubo_leaves_after_delta)."""
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from aliquot_planner.cell import experiments as ex
+from aliquot_planner.cell import monitor, pairing, plancheck
+from aliquot_planner.cell.contact import ClearanceModel, min_separation
+from aliquot_planner.config import load_cell_config
+
+ROOT = Path(__file__).resolve().parents[1]
+RATE_S = {"delta": 0.02, "aubo": 0.05}
+
+
+@pytest.fixture(scope="module")
+def demo_setup(tmp_path_factory, zones_dir):
+    demo = yaml.safe_load((ROOT / "config" / "demo.yaml").read_text())
+    raw = yaml.safe_load((ROOT / "config" / "cell.yaml").read_text())
+    raw["layout"] = {**raw["layout"], **(demo.get("layout_override") or {})}
+    p = tmp_path_factory.mktemp("contact_plan") / "cell.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    cell = load_cell_config(p)
+    return cell, ex.load_setup(p, None, zones_dir, float(demo["time_scale"]), cell=cell), demo
+
+
+def simulated(setup, cell, demo, strategy, params=None):
+    """Both robots' joint series as the drivers would publish them, and the scenarios in force (DES times)."""
+    if params is not None:
+        setup = dataclasses.replace(setup, params=params)
+    model = setup.model(strategy, 4.0, 2)
+    a = demo.get("aubo_driver", {})
+    v, acc = float(a.get("max_joint_speed_rad_s", 1.0)), float(a.get("max_joint_accel_rad_s2", 3.0))
+    sim = plancheck.des.simulate(model, ex.tube_list(2))
+    seeds = {"delta": None, "aubo": None}
+    pts = {"delta": [], "aubo": []}
+    for iv in sorted(sim.intervals, key=lambda i: (i.robot, i.t0)):
+        t, q = plancheck.motion_joints(iv.robot, iv.motion, cell, model, seeds[iv.robot], v, acc)
+        seeds[iv.robot] = q[-1]
+        pts[iv.robot].append((t + iv.t0, q))
+    series = {}
+    for r in pairing.ROBOTS:
+        T, Q = pairing.clean(np.concatenate([x[0] for x in pts[r]]), np.concatenate([x[1] for x in pts[r]]),
+                             pts[r][0][1].shape[1])
+        grid = np.arange(T[0], T[-1], RATE_S[r])
+        series[r] = (grid, np.stack([np.interp(grid, T, Q[:, j]) for j in range(Q.shape[1])], axis=1))
+    sc = monitor.Scenarios()
+    for t, s, c in sim.scenarios:
+        sc.add(t, s, c)
+    return series, sc, np.asarray(model.params.aubo_base_m, float)
+
+
+@pytest.mark.parametrize("strategy", ["photo", "stop", "photo_motion", "motion"])
+def test_every_strategy_keeps_the_payload_clear_by_the_separation(demo_setup, strategy):
+    cell, setup, demo = demo_setup
+    series, sc, base = simulated(setup, cell, demo, strategy)
+    model = ClearanceModel(cell, base)
+    assert model.min_separation_m == min_separation(cell)
+    for shift in (0.0, -0.05, 0.05):
+        s = dict(series, aubo=(series["aubo"][0] + shift, series["aubo"][1]))
+        tally, _gaps = monitor.analyse(model, s, sc, 0.1)
+        d = tally.to_dict()
+        assert tally.breaches == 0 and tally.contacts == 0, (shift, d["min_at"], [e.where for e in tally.events])
+        assert d["min_gap_m"] >= model.min_separation_m and d["min_bore_clearance_m"] >= 0.0
+        assert tally.meeting_samples > 0 and any(k.endswith("/tube") for k in d["by_pair"])
+        print(f"{strategy} shift {shift:+.2f} s: least gap {d['min_gap_m'] * 1e3:.1f} mm "
+              f"({d['min_at']['delta_link']}/{d['min_at']['aubo_link']}), bore {d['min_bore_clearance_m'] * 1e3:.2f} mm")
+
+
+def test_leaving_together_brings_the_tool_to_the_held_tube(demo_setup):
+    """Without the sequencing, the photo strategy's departures breach the separation at the tube's mouth."""
+    cell, setup, demo = demo_setup
+    together = dataclasses.replace(setup.params, aubo_leaves_after_delta=False)
+    series, sc, base = simulated(setup, cell, demo, "photo", together)
+    tally, _ = monitor.analyse(ClearanceModel(cell, base), series, sc, 0.1)
+    assert tally.breaches > 0
+    assert {(e.where.delta_link, e.where.aubo_link) for e in tally.events} == {("tool", "tube")}
