@@ -16,3 +16,4 @@
     max_input_age_s: 0.5          # a robot's newest joint state older than this [s] = stale input: a fault
     default_carrying: "none"      # what the AUBO holds before the first Scenario (none = its gripper alone)
     stop_repeat_period_s: 1.0     # the protective stop is published again this often while the breach lasts [s]
+    input_queue_depth: 500        # joint states queued per robot while the monitor is behind (~7 s of both)

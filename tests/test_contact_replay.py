@@ -41,8 +41,9 @@ T0 = 1_700_000_000.0
 ABS = names.absolute
 
 
-def scene():
-    """Both robots' (t [s from start], joints) and the AUBO's joints at t*."""
+def scene(planted_m: float = PLANTED_M, jump: bool = False):
+    """Both robots' (t [s from start], joints); the least gap planted_m [m] at t* (tool against tube). jump: the
+    tip 50 mm farther except within 30 ms of t*, so the breach and the contact start at the same instant."""
     p = CycleParams(aubo_base_m=tuple(BASE), gripper_offset_m=CELL.aubo.payload.gripper_length_m,
                     grip_below_mouth_m=CELL.aubo.payload.grip_below_mouth_m)
     q_star = joints.aubo_joints(np.array([[0.05, 0.25, -0.85]]), np.zeros(1), CELL, p, None)[0]
@@ -56,7 +57,9 @@ def scene():
     P, _R = ak.flange_frame(qd_aubo, CELL.aubo, BASE)
     away = mouth[:, :2] - P[:, :2]
     away /= np.linalg.norm(away, axis=1, keepdims=True)
-    r = CELL.delta.link_radius["tool"] + CELL.aubo.payload.tube_radius_m + PLANTED_M + CURV * (td - T_STAR) ** 2
+    r = CELL.delta.link_radius["tool"] + CELL.aubo.payload.tube_radius_m + planted_m + CURV * (td - T_STAR) ** 2
+    if jump:
+        r = r + np.where(np.abs(td - T_STAR) <= 0.03, 0.0, 0.05)
     tip = mouth.copy()
     tip[:, :2] += r[:, None] * away
     tip[:, 2] -= 0.010
@@ -159,7 +162,11 @@ class Replay:
         from std_msgs.msg import String
 
         self.node = rclpy.create_node("replay", namespace=names.NAMESPACE)
-        self.js = {r: self.node.create_publisher(JointState, names.robot_topic(r, "joint_states"), qos.STATE_QOS)
+        from rclpy.qos import HistoryPolicy, QoSProfile
+
+        deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=500, reliability=qos.STATE_QOS.reliability,
+                          durability=qos.STATE_QOS.durability)     # a busy machine delays, never drops, samples
+        self.js = {r: self.node.create_publisher(JointState, names.robot_topic(r, "joint_states"), deep)
                    for r in names.ROBOTS}
         self.scen = self.node.create_publisher(String, names.SCENARIO, qos.qos_for(names.SCENARIO))
         self.contacts, self.stops, self.diags = [], [], []
@@ -206,10 +213,13 @@ def _level(st):
 
 
 @pytest.mark.ros
-def test_monitor_node_pairs_late_states_by_stamp_and_stops_both(bag, tmp_path):
+@pytest.mark.parametrize("planted, jump", [(PLANTED_M, False), (-0.002, True)])
+def test_monitor_node_pairs_late_states_by_stamp_and_stops_both(tmp_path, planted, jump):
+    """A near-miss (4 mm: a breach) and a sudden contact (-2 mm: a breach and a contact starting together; the
+    stop is published first, with the measured gap)."""
     import rclpy
 
-    _base, sc, _msgs = bag
+    sc = scene(planted, jump)
     log = tmp_path / "monitor.log"
     root = repo_root()
     with Processes() as procs:
@@ -227,20 +237,23 @@ def test_monitor_node_pairs_late_states_by_stamp_and_stops_both(bag, tmp_path):
             time.sleep(0.3)
             rp.play(sc, shift - 0.5)
             n = len(sc["delta"][0]) + len(sc["aubo"][0])
-            assert rp.until(lambda: rp.contacts and rp.contacts[-1]["samples"] >= n - 45, 10.0), rp.contacts[-1:]
+            # (every sample arrives, late on a busy machine: the monitor queues input_queue_depth per robot)
+            assert rp.until(lambda: rp.contacts and rp.contacts[-1]["samples"] >= n - 45, 40.0), rp.contacts[-1:]
             last = rp.contacts[-1]
-            assert last["min_gap_m"] == pytest.approx(PLANTED_M, abs=1e-4), last
+            assert last["min_gap_m"] == pytest.approx(planted, abs=1e-4), last
             assert (last["min_at"]["delta_link"], last["min_at"]["aubo_link"]) == ("tool", "tube")
             assert last["min_at"]["carrying"] == "tube" and last["by_scenario"]["interaction"]["gap_m"] == last["min_gap_m"]
             assert last["uncovered_samples"] == 0 and last["late_samples"] == 0 and last["breaches"] == 1
+            assert last["contacts"] == (1 if planted < 0 else 0) and last["late_scenarios"] == 0
             # the interlock: a protective stop with the measured separation
-            assert rp.until(lambda: rp.stops, 5.0)
+            assert rp.until(lambda: rp.stops, 20.0)
             # (stamped at the first instant below the 10 mm limit)
-            assert PLANTED_M - 1e-4 <= rp.stops[0].separation_m < 0.010
+            assert planted - 1e-4 <= rp.stops[0].separation_m < 0.010
             assert rp.stops[0].source.endswith("contact_monitor") and "tool / tube" in rp.stops[0].reason
+            assert "breach lasts" not in rp.stops[0].reason
             # the inputs stop: stale input is a fault of the monitor on /diagnostics
             assert rp.until(lambda: any(st.name == "aliquot/contact_monitor" and _level(st) == 2
-                                        and "stale input" in st.message for d in rp.diags for st in d.status), 5.0)
+                                        and "stale input" in st.message for d in rp.diags for st in d.status), 20.0)
         finally:
             rp.close()
             rclpy.shutdown()

@@ -87,3 +87,14 @@ def test_uncovered_instants_are_counted_not_evaluated():
     in_span = np.count_nonzero((u >= max(td[0], ta[0])) & (u <= min(td[-1], ta[-1])))
     assert tally.samples == in_span - tally.uncovered
     assert tally.by_scenario and set(tally.by_scenario) == {monitor.UNKNOWN}
+
+
+def test_a_scenario_arriving_after_its_instants_is_counted():
+    core = monitor.MonitorCore(MODEL, 0.1)
+    assert core.set_scenario(0.0, "interaction", None)
+    for k in range(20):
+        core.add("delta", 0.02 * k, _theta([0.3, 0.0, -0.85]))
+        core.add("aubo", 0.02 * k + 0.001, Q_AWAY)
+    assert core.pairer.t_done > 0.3
+    assert not core.set_scenario(0.1, "interaction", "tube")
+    assert core.late_scenarios == 1 and core.max_scenario_late_s > 0.2

@@ -191,9 +191,18 @@ class MonitorCore:
         self.pairer = pairing.StampPairer(dict(JOINTS), float(max_gap_s))
         self.tally = Tally(model.min_separation_m)
         self.scenarios = Scenarios(default_carrying)
+        self.late_scenarios = 0          # Scenarios stamped before instants already evaluated (under the old one)
+        self.max_scenario_late_s = 0.0
 
-    def set_scenario(self, t: float, scenario: str, carrying: str | None) -> None:
+    def set_scenario(self, t: float, scenario: str, carrying: str | None) -> bool:
+        """A Scenario stamped t [s]; False when it came after instants it governs were evaluated (they keep
+        the previous payload: counted, the offline figure from the bag is exact)."""
         self.scenarios.add(t, scenario, carrying)
+        if t < self.pairer.t_done:
+            self.late_scenarios += 1
+            self.max_scenario_late_s = max(self.max_scenario_late_s, self.pairer.t_done - t)
+            return False
+        return True
 
     def add(self, robot: str, t: float, q) -> list[Event]:
         """One joint sample of a robot (stamp t [s]); the episodes it starts."""

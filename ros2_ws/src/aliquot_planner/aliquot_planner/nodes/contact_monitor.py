@@ -20,7 +20,8 @@ Interfaces (relative to the node's namespace, /aliquot in the cell):
     by_scenario {scenario: min_at-like}, by_pair {"delta_link/aubo_link": gap_m}, max_pair_gap_s {robot: s},
     input_age_s {robot: s or null}, stale {robot: bool}, stale_episodes, late_samples, bad_samples,
     gaps {robot: [[t0, t1], ...]} (sample gaps beyond max_pair_gap_s, last 20), protective_stops,
-    aubo_base_m, corridor_m, max_pair_gap_limit_s (what it measured with: the bag report uses them)}
+    aubo_base_m, corridor_m, max_pair_gap_limit_s (what it measured with: the bag report uses them),
+    late_scenarios, max_scenario_late_s (Scenarios that came after the instants they govern were evaluated)}
   ~ /diagnostics [diagnostic_msgs/DiagnosticArray]: out, ERROR on contact, breach or stale input
 """
 from __future__ import annotations
@@ -33,6 +34,7 @@ import threading
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -63,6 +65,7 @@ class ContactMonitor(Node):
         d("max_input_age_s", 0.5)
         d("default_carrying", "none")
         d("stop_repeat_period_s", 1.0)
+        d("input_queue_depth", 500)
         v = lambda k: self.get_parameter(k).value  # noqa: E731
         for k in ("publish_period_s", "max_pair_gap_s", "max_input_age_s", "stop_repeat_period_s"):
             x = float(v(k))
@@ -87,8 +90,15 @@ class ContactMonitor(Node):
         self.pub = self.create_publisher(String, names.CONTACTS, qos.qos_for(names.CONTACTS))
         self.stop_pub = self.create_publisher(String, names.PROTECTIVE_STOP, qos.qos_for(names.PROTECTIVE_STOP))
         self.diag_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, qos.DIAGNOSTICS_QOS)
+        depth = int(v("input_queue_depth"))
+        if depth < 10:
+            raise ValueError(f"input_queue_depth must be >= 10, got {depth}")
+        # the joint states' QoS with a deeper queue of our own: a monitor that falls behind for a while (a busy
+        # machine) takes every sample late rather than losing them (KEEP_LAST 10 dropped ~1/4 of them at load 24)
+        js_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=qos.STATE_QOS.reliability,
+                            durability=qos.STATE_QOS.durability)
         for robot, topic in (("delta", names.DELTA_JOINT_STATES), ("aubo", names.AUBO_JOINT_STATES)):
-            self.create_subscription(JointState, topic, lambda m, r=robot: self._on_js(r, m), qos.STATE_QOS)
+            self.create_subscription(JointState, topic, lambda m, r=robot: self._on_js(r, m), js_qos)
         self.create_subscription(String, names.SCENARIO, self._on_scenario, qos.qos_for(names.SCENARIO))
         self.create_timer(float(v("publish_period_s")), self.publish)
         self.get_logger().info(f"contact monitor: AUBO base {self.base.round(4).tolist()} m, min separation "
@@ -107,7 +117,11 @@ class ContactMonitor(Node):
             self.get_logger().warning(f"scenario refused: {exc}")
             return
         with self.lock:
-            self.core.set_scenario(sc.stamp_s, sc.scenario, sc.aubo_carrying)
+            in_time = self.core.set_scenario(sc.stamp_s, sc.scenario, sc.aubo_carrying)
+        if not in_time:
+            self.get_logger().warning(f"scenario {sc.scenario}/{sc.aubo_carrying} arrived "
+                                      f"{self.core.pairer.t_done - sc.stamp_s:.2f} s after the instants it "
+                                      "governs were evaluated (they kept the previous payload)")
 
     def _on_js(self, robot: str, msg: JointState) -> None:
         t = payloads.stamp_to_s(msg.header.stamp)
@@ -122,7 +136,7 @@ class ContactMonitor(Node):
             return
         with self.lock:
             events = self.core.add(robot, t, q)
-        for ev in events:
+        for ev in sorted(events, key=lambda e: e.kind != "breach"):   # the stop first, then the contact report
             self._on_event(ev)
 
     # --------------------------------------------------------------------------------------- interlock
@@ -165,6 +179,8 @@ class ContactMonitor(Node):
                          "late_samples": self.core.pairer.late, "bad_samples": dict(self.bad),
                          "sample_gaps": len(self.core.pairer.gaps), "gaps": gaps,
                          "protective_stops": self.stops_published,
+                         "late_scenarios": self.core.late_scenarios,
+                         "max_scenario_late_s": self.core.max_scenario_late_s,
                          "aubo_base_m": self.base.tolist(), "corridor_m": self.core.model.corridor_m,
                          "max_pair_gap_limit_s": self.core.pairer.max_gap_s})
         return snap
@@ -193,7 +209,7 @@ class ContactMonitor(Node):
         stale = [r for r, s in snap["stale"].items() if s]
         if snap["contacts"] or snap["breaches"] or stale:
             level = diagnostics.ERROR
-        elif waiting or snap["uncovered_samples"] or snap["sample_gaps"]:
+        elif waiting or snap["uncovered_samples"] or snap["sample_gaps"] or snap["late_scenarios"]:
             level = diagnostics.WARN
         else:
             level = diagnostics.OK
@@ -210,6 +226,9 @@ class ContactMonitor(Node):
         if snap["sample_gaps"]:
             parts.append(f"{snap['sample_gaps']} sample gap(s) > {self.core.pairer.max_gap_s} s "
                          f"({snap['uncovered_samples']} instants not covered)")
+        if snap["late_scenarios"]:
+            parts.append(f"{snap['late_scenarios']} scenario(s) arrived after the instants they govern (up to "
+                         f"{snap['max_scenario_late_s']:.2f} s): those kept the previous payload")
         msg = "; ".join(parts) or "no contact"
 
         def fmt(x):
