@@ -252,7 +252,7 @@ def test_monitor_node_pairs_late_states_by_stamp_and_stops_both(tmp_path, plante
             assert rp.stops[0].source.endswith("contact_monitor") and "tool / tube" in rp.stops[0].reason
             assert "breach lasts" not in rp.stops[0].reason
             # the inputs stop: stale input is a fault of the monitor on /diagnostics
-            assert rp.until(lambda: any(st.name == "aliquot/contact_monitor" and _level(st) == 2
+            assert rp.until(lambda: any(st.name == "/aliquot/contact_monitor" and _level(st) == 2
                                         and "stale input" in st.message for d in rp.diags for st in d.status), 20.0)
         finally:
             rp.close()
