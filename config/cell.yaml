@@ -253,3 +253,23 @@ timing:
   tip_descent_m: 0.030               # descent onto a tip / into the tip drop at the approach speed, and back up
   tip_drop_s: 0.50                   # ejecting the used tip
   tip_pick_s: 0.80                   # pressing a new tip on
+  # Speed profiles. `profile` selects the set every consumer (coordinator, sequencer, `aliquot experiments`)
+  # runs: section6 = the values above (the paper's Section 6 model, MATLAB); lab = those values overlaid with
+  # profiles.lab (the real robots of Section 7 / Table 2, which the paper does not give). A profile may also set
+  # the cycle's AUBO keys of config/sequencer.yaml (aubo_*, delta_fast_accel_mps2).
+  profile: section6
+  profiles:
+    lab:
+      # Datasheet values where the datasheets give one; every other value is ASSUMED (the paper gives no
+      # speeds for Section 7), with why. One value is FITTED, on Table 2's baseline row only (interaction at the
+      # photographing point, 2 s and 4 s): `aliquot experiments --profile lab --fit` refits it and prints the
+      # prediction error of the other six numbers.
+      aubo_free_speed_mps: 2.8         # AUBO-i5 datasheet (the paper's ref. [27]): tool speed <= 2.8 m/s (empty gripper)
+      aubo_free_accel_mps2: 2.0        # ASSUMED: the datasheet gives no tool acceleration; a cautious lab value
+      aubo_rack_speed_mps: 0.25        # ASSUMED: slow enough to enter a rack position without touching its walls
+      delta_free_speed_mps: 1.0        # ASSUMED: the C4-1100's rated speed is not in our sources; 1 m/s with a tip on
+      delta_fast_accel_mps2: 5.0       # ASSUMED: a light dosing head; keeps the tip's lag small
+      delta_approach_speed_mps: 0.30   # ASSUMED: Section 7 says the lab relaxed the model's accuracy limits
+      delta_aspiration_speed_mps: 0.05 # ASSUMED: the lab's intake was simulated (Section 7), not paced by a pump
+      tube_accel_mps2: 1.0             # ASSUMED: the lab's tubes were carried well above Section 6's g/1000
+      tube_speed_mps: 0.359            # FITTED on the baseline row (see above); the filled and the spent tube's v1

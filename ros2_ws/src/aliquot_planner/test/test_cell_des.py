@@ -39,18 +39,70 @@ def fly_by_hand(planar):
     return planar / v + v / a if planar >= v * v / a else 2.0 * math.sqrt(planar / a)
 
 
+def trapezoid_by_hand(d, v, a):
+    """Rest-to-rest time over d at speed <= v, acceleration a (triangle when short)."""
+    return d / v + v / a if d >= v * v / a else 2.0 * math.sqrt(d / a)
+
+
+def route_length(a, b):
+    from aliquot_planner.cell import motions as mo
+
+    pts = mo.route([a, b], SETUP.params.aubo_base_m[:2])
+    return float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+
+
 @pytest.mark.parametrize("delay", [2.0, 4.0, 9.0])
 def test_photo_point_cycle_is_the_sum_of_its_segments(delay):
+    """Table 2's cycle: photograph -> delay -> flight -> intake -> the spent tube carried and put in its rack
+    under the tube limits (a, v1) -> released."""
     r = run("photo", delay)
-    lay = SETUP.layout
+    lay, tm, p = SETUP.layout, SETUP.timing, SETUP.params
     app = lay.photo_point.copy()
     app[2] = lay.delta_approach_z
+    above = lay.spent_rack + np.array([0.0, 0.0, p.aubo_rack_lift_m])
+    carry = trapezoid_by_hand(route_length(lay.photo_point, above), tm.tube_speed, tm.tube_accel)
+    down = trapezoid_by_hand(p.aubo_rack_lift_m, min(p.aubo_rack_speed_mps, tm.tube_speed),
+                             min(p.aubo_free_accel_mps2, tm.tube_accel))
     for k, c in enumerate(r.cycle_times()):
-        planar = [np.linalg.norm((app - lay.new_tips)[:2]), np.linalg.norm((lay.small_tubes - app)[:2])]
-        expect = delay + fly_by_hand(planar[0]) + intake_by_hand(TUBES[k].levels_m) + fly_by_hand(planar[1])
-        assert c == pytest.approx(expect, abs=1e-9)
+        planar = np.linalg.norm((app - lay.new_tips)[:2])
+        expect = (delay + fly_by_hand(planar) + intake_by_hand(TUBES[k].levels_m) + carry + down
+                  + p.aubo_release_s)
+        assert c == pytest.approx(expect, rel=1e-6)
         # the tip is installed (the delta released) exactly t0 after the photograph
         assert r.tips[k] - r.photos[k].t_photo == pytest.approx(delay, abs=1e-9)
+
+
+@pytest.mark.parametrize("strategy", list(cy.STRATEGIES))
+def test_every_move_with_a_tube_keeps_the_tube_limits(strategy):
+    """A filled or spent tube in the gripper: speed <= v1 and |acceleration| <= a; the empty gripper may go
+    faster (the free limits)."""
+    r = run(strategy, 4.0, 2)
+    tm = SETUP.timing
+    seen = set()
+    for iv in r.intervals:
+        if iv.robot != "aubo" or iv.motion.duration <= 0.05:
+            continue
+        t = np.linspace(0.0, iv.motion.duration, 801)
+        pts = iv.motion.point(t)
+        v = np.linalg.norm(np.diff(pts, axis=0), axis=1) / np.diff(t)
+        if iv.scenario[1] == "tube" or iv.motion.carrying == "tube":
+            assert np.max(v) <= tm.tube_speed * 1.02, (iv.name, float(np.max(v)))
+            acc = np.abs(np.diff(v)) / np.diff(t)[1:]
+            assert np.max(acc) <= tm.tube_accel * 1.5 + 1e-9, iv.name
+            seen.add(iv.name)
+    assert {"carry_to_photo", "to_spent_rack", "into_spent_rack", "out_of_new_rack"} <= seen
+
+
+def test_throughput_is_the_photo_to_photo_period():
+    r = run("motion", 2.0, 3)
+    per = r.periods()
+    assert len(per) == 2
+    assert per == pytest.approx([r.photos[1].t_photo - r.photos[0].t_photo, r.photos[2].t_photo - r.photos[1].t_photo])
+    assert r.tubes_per_hour() == pytest.approx(3600.0 / np.mean(per))
+    # a cycle ends when the AUBO lets go of the tube in the spent rack
+    for k, c in enumerate(r.cycle_times()):
+        rel = [i for i in r.intervals if i.robot == "aubo" and i.name == "release" and i.tube == k][0]
+        assert c == pytest.approx(rel.t1 - r.photos[k].t_photo, abs=1e-9)
 
 
 def test_delay_adds_one_for_one_at_the_photo_point():
@@ -109,9 +161,10 @@ def test_motion_latency_adds_per_moving_motion_on_the_path():
     slow = dataclasses.replace(SETUP, params=dataclasses.replace(SETUP.params, motion_latency_s=lat))
     a = run("photo", 4.0, 2)
     b = run("photo", 4.0, 2, setup=slow)
-    # photograph -> dosing at the photography point: two delta trajectories (the AUBO is steady at the point
-    # when the delta is released, so flight + intake go as one; then the flight to the small tubes)
-    assert np.allclose(np.array(b.cycle_times()) - np.array(a.cycle_times()), 2 * lat, atol=1e-9)
+    # photograph -> release: one delta trajectory (the AUBO is steady at the point when the delta is released,
+    # so flight + intake go as one), then the AUBO's carry to the spent rack and its descent into it (the
+    # release is a dwell: no trajectory, no latency)
+    assert np.allclose(np.array(b.cycle_times()) - np.array(a.cycle_times()), 3 * lat, atol=1e-9)
     names = [i.name for i in a.intervals if i.robot == "delta" and i.tube == 0]
     assert "meet_and_intake" in names and "to_meeting_point" not in names
 

@@ -22,5 +22,7 @@ def test_experiments_table(tmp_path, capsys):
     table = ex.run_table(setup, ex.tube_list(3), (2.0, 4.0, 6.0, 9.0))
     for s, row in table.items():
         for d, cell in row.items():
-            assert abs(data[s][str(d)]["cycle_s"] - cell["cycle_s"]) < 1e-9
+            rec = data["strategies"][s][f"{d:g}"]
+            assert abs(rec["cycle_s"] - cell["cycle_s"]) < 1e-9
+            assert abs(rec["tubes_per_hour"] - cell["tubes_per_hour"]) < 1e-9
     assert elapsed < 30.0  # "a few seconds for the whole table" (printed, generous bound for a loaded CI box)

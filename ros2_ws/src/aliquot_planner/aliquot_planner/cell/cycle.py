@@ -2,11 +2,14 @@
 time against the drivers (nodes.sequencer), so the simulation and the cell cannot drift apart.
 
 Each script is a generator that yields actions (Move, Wait, Signal, ...) and receives the runner's answer.
-Times are absolute seconds of the runner's clock. A cycle's time is the paper's measure (Section 6.1): from
-the photograph of tube k to the delta's arrival at the small-tube zone with its aliquots (end of segment V).
+Times are absolute seconds of the runner's clock. A cycle's time is the paper's measure of Table 2 (Section 7,
+"the execution time of the technological process"): from the photograph of tube k to the AUBO's release of
+tube k in the spent rack (mark CYCLE_END). The photo-to-photo period is the throughput.
 
-AUBO, per tube: new-tube rack → (slowly, tube limits a, v1) photography point → photograph and turn →
-interaction point (stop) or along the red line (in motion) → hold while the delta aspirates → spent rack.
+AUBO, per tube: new-tube rack → photography point → photograph and turn → interaction point (stop) or along
+the red line (in motion) → hold while the delta aspirates → spent rack. Every move with a tube in the gripper
+(filled, or spent and still wet) runs under the tube limits a, v1 (Section 6.2) with the tube upright (Eq. 17);
+the empty gripper under the free limits.
 Delta, per tube: fresh tip (released `delay_s` after the photograph, the experiments' delay t0) → meeting
 point at the approach height → fast descent below the surface → slow descent with the level → withdrawal →
 small-tube zone (dispense) → used-tip drop → new-tip site.
@@ -33,6 +36,9 @@ STRATEGIES: dict[str, tuple[str, bool]] = {
     "photo_motion": ("photo", True),    # at the photographing point, liquid intake in motion
     "motion": ("motion", True),         # at the calculated point, liquid intake in motion
 }
+#: The cycle's bounds (Table 2): the photograph of tube k (TubeInfo.t_photo) to this mark of tube k.
+CYCLE_END = "aubo_released"
+
 STRATEGY_TITLES = {
     "photo": "Interaction at the photographing point",
     "stop": "Interaction at the calculated point",
@@ -281,8 +287,11 @@ class CycleModel:
                               carrying, az)
 
     def aubo_vertical(self, name: str, a, b, carrying: str | None, az: float) -> mo.Motion:
-        """Into or out of a rack at the rack speed."""
-        p = self.params
+        """Into or out of a rack at the rack speed; with a tube in the gripper also within the tube limits."""
+        p, tm = self.params, self.timing
+        if carrying == "tube":
+            return mo.path_motion("aubo", name, [a, b], min(p.aubo_rack_speed_mps, tm.tube_speed),
+                                  min(p.aubo_free_accel_mps2, tm.tube_accel), carrying, (az, az))
         return mo.path_motion("aubo", name, [a, b], p.aubo_rack_speed_mps, p.aubo_free_accel_mps2, carrying,
                               (az, az))
 
@@ -423,10 +432,11 @@ def aubo_script(m: CycleModel):
         yield Wait(("withdrawn", k))
         above_spent = m.above(lay.spent_rack)
         yield Move(m.aubo_route("to_spent_rack", here, above_spent, (az_line, az_spent), carrying="tube",
-                                slow=False), k)
+                                slow=True), k)
         yield Signal(("aubo_left", k))
         yield Move(m.aubo_vertical("into_spent_rack", above_spent, lay.spent_rack, "tube", az_spent), k)
         yield Move(mo.hold("aubo", "release", lay.spent_rack, p.aubo_release_s, None, az_spent), k)
+        yield Mark(CYCLE_END, k)
         yield SetCarrying(None)
         yield Move(m.aubo_vertical("out_of_spent_rack", lay.spent_rack, above_spent, None, az_spent), k)
         yield Mark("aubo_cycle_end", k)

@@ -41,12 +41,22 @@ class SimResult:
     end_s: float = 0.0
 
     def cycle_times(self) -> list[float]:
-        """Per tube: photograph → the delta at the small-tube zone (Section 6.1's measure) [s]."""
+        """Per tube: photograph → the AUBO's release of the tube in the spent rack (Table 2's measure) [s]."""
         out = []
         for k in sorted(self.photos):
-            if ("delta_at_dosing", k) in self.marks:
-                out.append(self.marks[("delta_at_dosing", k)] - self.photos[k].t_photo)
+            if (cy.CYCLE_END, k) in self.marks:
+                out.append(self.marks[(cy.CYCLE_END, k)] - self.photos[k].t_photo)
         return out
+
+    def periods(self) -> list[float]:
+        """Photo-to-photo periods of consecutive tubes [s] (the throughput's measure)."""
+        ks = sorted(self.photos)
+        return [self.photos[b].t_photo - self.photos[a].t_photo for a, b in zip(ks[:-1], ks[1:], strict=True)]
+
+    def tubes_per_hour(self) -> float:
+        """3600 / the mean photo-to-photo period (NaN with fewer than two tubes)."""
+        per = self.periods()
+        return 3600.0 / float(np.mean(per)) if per else float("nan")
 
     def waits(self, robot: str) -> float:
         """Total idle time of a robot between its first and last activity [s]."""

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import json
+import math
+import sys
 import time
 from pathlib import Path
 
@@ -12,15 +14,32 @@ def register(sub) -> None:
     p.add_argument("--config", default=None, help="cell.yaml (default: the checkout's config/cell.yaml)")
     p.add_argument("--params", default=None, help="sequencer params file (default config/sequencer.yaml)")
     p.add_argument("--zones", default="build/zones", help="zones artifact dir (AUBO base O); missing = default O")
+    p.add_argument("--profile", default=None,
+                   help="speed profile of cell.yaml timing: section6 (the paper's model) or lab (the real robots); "
+                        "default: timing.profile")
     p.add_argument("--delays", type=float, nargs="+", default=[2.0, 4.0, 6.0, 9.0], help="delta delays t0 [s]")
-    p.add_argument("--strategies", nargs="+", default=None, help="subset of photo stop photo_motion motion")
+    p.add_argument("--strategies", nargs="+", default=None, help="subset of the strategies (default all)")
     p.add_argument("--tubes", type=int, default=5, help="tubes (cycles) per strategy and delay")
     p.add_argument("--seed", type=int, default=0, help="seed of the simulated vision's tube distribution")
     p.add_argument("--tubes-file", default=None, help="YAML/CSV tube file instead of the seeded tubes")
     p.add_argument("--time-scale", type=float, default=1.0,
                    help="run the cycle this many times faster (results reported in cell time)")
-    p.add_argument("--json", default=None, help="also write the table as JSON here")
+    p.add_argument("--fit", action="store_true",
+                   help="fit the tube speed v1 on Table 2's baseline row (photo, 2 s and 4 s) and print the "
+                        "prediction error of the other six cells")
+    p.add_argument("--json", nargs="?", const="-", default=None,
+                   help="the table as JSON: to stdout (no value, no text table) or to this file")
     p.set_defaults(func=run)
+
+
+def _finite(obj):
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
+    return obj
 
 
 def run(args) -> int:
@@ -30,24 +49,45 @@ def run(args) -> int:
 
     t_start = time.perf_counter()
     zones = args.zones if args.zones and Path(args.zones).is_dir() else None
-    setup = ex.load_setup(args.config, args.params, zones, args.time_scale)
+    try:
+        setup = ex.load_setup(args.config, args.params, zones, args.time_scale, profile=args.profile)
+    except ValueError as exc:
+        raise SystemExit(f"aliquot experiments: {exc}") from None
     tubes = ex.tube_list(args.tubes, args.seed, args.tubes_file)
     strategies = tuple(args.strategies) if args.strategies else tuple(cy.STRATEGIES)
     for s in strategies:
         if s not in cy.STRATEGIES:
             raise SystemExit(f"unknown strategy {s!r}; choose from {list(cy.STRATEGIES)}")
+    fit = None
+    if args.fit:
+        v1, fitted = ex.fit_baseline(setup, tubes)
+        fit = {"tube_speed_mps": v1, "prediction_error_s": ex.prediction_errors(fitted)}
     table = ex.run_table(setup, tubes, tuple(args.delays), strategies)
-    print(f"Cycle time [s] = photograph -> delta at the small-tube zone (Section 6.1), mean of {len(tubes)} tubes "
-          f"(seed {args.seed if not args.tubes_file else args.tubes_file}); AUBO base O = "
-          f"{[round(x, 3) for x in setup.params.aubo_base_m]} m; red line {setup.segment_m:.3f} m"
-          + (f"; time scale x{args.time_scale:g}" if args.time_scale != 1 else ""))
+    out = {"profile": setup.profile, "cycle": "photograph -> the AUBO's release of the tube in the spent rack",
+           "throughput": "3600 / mean photo-to-photo period", "tubes": len(tubes),
+           "strategies": ex.summary(table), "paper_inconsistencies": ex.paper_inconsistencies(), "fit": fit}
+    if args.json == "-":
+        json.dump(_finite(out), sys.stdout, indent=1)
+        print()
+        return 0
+    print(f"Profile {setup.profile}. Cycle [s] = photograph -> the AUBO's release of the tube in the spent rack "
+          f"(Table 2's measure), mean of {len(tubes)} tubes (seed {args.seed if not args.tubes_file else args.tubes_file}); "
+          f"saving = against the photographing point at the same delay; tubes/h = 3600 / mean photo-to-photo "
+          f"period. AUBO base O = {[round(x, 3) for x in setup.params.aubo_base_m]} m; red line "
+          f"{setup.segment_m:.3f} m" + (f"; time scale x{args.time_scale:g}" if args.time_scale != 1 else ""))
     print(ex.format_table(table))
     print("Meeting points (y [m] of the first tube): " + "; ".join(
         f"{s}@{d:g}s {row[d]['modes'][0]} y={row[d]['plan_y_m'][0]:.3f}" for s, row in table.items() for d in row))
+    print("The paper's own figures, recomputed:")
+    for line in out["paper_inconsistencies"]:
+        print(f"  - {line}")
+    if fit is not None:
+        errs = fit["prediction_error_s"]
+        print(f"Fit on the baseline row: tube speed v1 = {fit['tube_speed_mps']:.4f} m/s; prediction error of the "
+              "other cells (ours - paper) [s]: " + ", ".join(f"{k} {v:+.2f}" for k, v in errs.items())
+              + (f"; mean |error| {sum(abs(v) for v in errs.values()) / len(errs):.2f} s" if errs else ""))
     print(f"({time.perf_counter() - t_start:.2f} s)")
     if args.json:
-        out = {s: {str(d): {k: v for k, v in cell.items() if k != "sim"} for d, cell in row.items()}
-               for s, row in table.items()}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(out, indent=1))
+        Path(args.json).write_text(json.dumps(_finite(out), indent=1))
     return 0

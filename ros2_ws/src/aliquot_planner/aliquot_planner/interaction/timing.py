@@ -10,6 +10,27 @@ from typing import Any
 from aliquot_planner.config import CellConfig, ConfigError
 
 TIP_STATES = ("fresh", "used", "none")
+#: The speed profiles of `timing:`: section6 = its flat values (the paper's Section 6 model); any other name
+#: = those values overlaid with `timing.profiles.<name>` (e.g. lab: the real robots' speeds of Table 2).
+BASE_PROFILE = "section6"
+
+
+def profile_names(sec: dict) -> tuple[str, ...]:
+    """The profiles a `timing:` section offers (section6 first)."""
+    return (BASE_PROFILE, *sorted((sec.get("profiles") or {}).keys()))
+
+
+def active_timing(sec: dict, profile: str | None = None) -> dict:
+    """The flat `timing:` values of a profile (default: the section's own `profile:` key, else section6):
+    the section's keys overlaid with profiles.<name>; `profile` and `profiles` removed."""
+    name = profile or sec.get("profile") or BASE_PROFILE
+    flat = {k: v for k, v in sec.items() if k not in ("profile", "profiles")}
+    if name == BASE_PROFILE:
+        return flat
+    prof = (sec.get("profiles") or {}).get(name)
+    if not isinstance(prof, dict):
+        raise ConfigError(f"timing: no speed profile {name!r} (have {list(profile_names(sec))})")
+    return {**flat, **prof}
 
 
 def _vec3(sec: dict, key: str) -> tuple[float, float, float]:
@@ -62,9 +83,10 @@ class Timing:
     extra: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def from_config(cls, cell: CellConfig) -> Timing:
-        """Read `timing:` and `layout:` of cell.yaml (defaults are the values above)."""
-        t, lay = cell.section("timing"), cell.section("layout")
+    def from_config(cls, cell: CellConfig, profile: str | None = None) -> Timing:
+        """Read `timing:` (its speed profile, see active_timing) and `layout:` of cell.yaml (defaults are the
+        values above)."""
+        t, lay = active_timing(cell.section("timing"), profile), cell.section("layout")
         b = cls()
         return cls(
             v_free=_pos(t, "delta_free_speed_mps", b.v_free),

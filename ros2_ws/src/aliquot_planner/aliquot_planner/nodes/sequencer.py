@@ -397,10 +397,12 @@ class Sequencer(Node):
         if tube is not None:
             rec = self.run_info["tubes"].setdefault(tube, {})
             rec[name] = t
-            if name == "delta_at_dosing" and "t_photo" in rec:
+            if name == cy.CYCLE_END and "t_photo" in rec:    # Table 2's cycle: photograph -> release
                 rec["cycle_s"] = (t - rec["t_photo"]) * self.setup.time_scale
         st = diagnostics.status("aliquot/sequencer/cycle", diagnostics.OK, f"{name} tube {tube}",
                                 {"mark": name, "tube": tube, "t_s": f"{t:.6f}",
+                                 "tube_id": (self.run_info["tubes"].get(tube, {}) if tube is not None else {}).get(
+                                     "tube_id", ""),
                                  **({"cycle_s": f"{rec['cycle_s']:.4f}"} if tube is not None and "cycle_s" in
                                     (rec := self.run_info["tubes"].get(tube, {})) else {})})
         self.diag_pub.publish(diagnostics.array(self.get_clock().now().to_msg(), st))
@@ -464,6 +466,9 @@ class Sequencer(Node):
         with self.lock:
             self.photos.remove(ev)
         info = cy.TubeInfo(ev.tube_id, ev.stamp_s, tuple(ev.levels_m), ev.aliquot_count, ev.aliquot_volume_m3)
+        prev = self.run_info["tubes"].get(k - 1, {})
+        if "t_photo" in prev:       # the throughput's measure: photo-to-photo period
+            prev["period_s"] = (ev.stamp_s - prev["t_photo"]) * self.setup.time_scale
         self.run_info["tubes"].setdefault(k, {}).update({"tube_id": ev.tube_id, "t_photo": ev.stamp_s,
                                                         "levels_m": list(ev.levels_m),
                                                         "aliquot_count": ev.aliquot_count,
