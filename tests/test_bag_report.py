@@ -28,6 +28,7 @@ DELTA = [(0.0, "IDLE", None, 0.45), (1.5, "MOVING", "d1", 0.50), (3.0, "IDLE", N
          (9.5, "MOVING", "d4", 0.35), (12.0, "IDLE", None, 0.35), (15.0, "FAULT", None, 0.35),
          (16.5, "IDLE", None, 0.35), (17.0, "MOVING", "d5", 0.2), (18.25, "IDLE", None, 0.2)]
 TUBES = [(1.0, "A", 3, 5e-7), (8.0, "B", 2, 2.5e-7), (14.5, "C", 4, 2e-7)]
+RELEASED = [(6.5, "A"), (13.0, "B")]       # C is never released in this bag
 PLANS = [(1.1, "A", "photo", None, PHOTO, 3.0, 0.0), (8.1, "B", "stop", "calculated", [0.0, 0.35, -0.95], 11.5, 2.0),
          (14.6, "C", "motion", "calculated+motion", [0.0, 0.30, -0.95], 16.0, 4.0)]
 
@@ -85,6 +86,9 @@ def write_run(path, close=True):
     msgs.append((2.0, names.DIAGNOSTICS, _diag(2.0, 0, "aliquot/delta_driver", "ok", {"zone_margin_m": "0.042"})))
     msgs.append((10.0, names.DIAGNOSTICS, _diag(10.0, 2, "aliquot/aubo_driver", "link lost", {})))
     msgs.append((13.0, names.DIAGNOSTICS, _diag(13.0, 0, "aliquot/aubo_driver", "ok", {"zone_margin_m": "0.027"})))
+    for t, tube in RELEASED:      # the sequencer's cycle-end marks (Table 2's cycle: photograph -> release)
+        msgs.append((t, names.DIAGNOSTICS, _diag(t, 0, "aliquot/sequencer/cycle", f"aubo_released tube {tube}",
+                                                 {"mark": "aubo_released", "tube": "0", "tube_id": tube})))
     for k in range(19):
         msgs.append((k * 1.0, ABS(names.DELTA_JOINT_STATES), _joint_state(k, [0.1 * k, 0.2, 0.3])))
     msgs.sort(key=lambda m: m[0])
@@ -132,12 +136,13 @@ def test_report_numbers_match_the_schedule(run):
     bounds = [(1.0, 8.0, True), (8.0, 14.5, True), (14.5, 18.25, False)]   # last: the end of d5, the last motion
     for c, (a, b, closed) in zip(cs, bounds, strict=True):
         assert c["t_start"] == pytest.approx(a, abs=1e-6) and c["t_end"] == pytest.approx(b, abs=1e-6)
-        assert c["closed"] is closed and c["cycle_time_s"] == pytest.approx(b - a, abs=1e-6)
+        assert c["closed"] is closed and c["period_s"] == pytest.approx(b - a, abs=1e-6)
         for robot, sched in (("aubo", AUBO), ("delta", DELTA)):
             r = c["robots"][robot]
             assert r["moving_s"] == pytest.approx(_time_in(sched, "MOVING", a, b), abs=5e-3)
             assert r["wait_s"] == pytest.approx(_time_in(sched, "IDLE", a, b), abs=5e-3)
             assert r["fault_s"] == pytest.approx(_time_in(sched, "FAULT", a, b), abs=5e-3)
+    assert [c["cycle_time_s"] for c in cs] == [pytest.approx(5.5), pytest.approx(5.0), None]
     assert [c["mode"] for c in cs] == ["photo", "stop", "motion"]
     assert [c["strategy"] for c in cs] == ["photo", "calculated", "calculated+motion"]
     assert cs[1]["point_m"] == [0.0, 0.35, -0.95] and cs[1]["predicted_delay_s"] == 2.0
@@ -156,16 +161,19 @@ def test_report_numbers_match_the_schedule(run):
     assert [(f["kind"], f["reason"]) for f in cs[2]["faults"]] == [("fault", "drive alarm 21")]
     assert [c["tips"] for c in cs] == [1, 1, 0]
     assert len(rep["decode_errors"]) == 1 and rep["decode_errors"][0]["topic"] == ABS(names.AUBO_STATUS)
-    # Per strategy: open cycles are not in the means.
+    # Per strategy: the cycle is photograph -> release; open windows are not in the period means.
     s = rep["summary"]
-    assert s["photo"]["mean_cycle_s"] == pytest.approx(7.0) and s["calculated"]["mean_cycle_s"] == pytest.approx(6.5)
+    assert s["photo"]["mean_cycle_s"] == pytest.approx(5.5) and s["calculated"]["mean_cycle_s"] == pytest.approx(5.0)
+    assert s["photo"]["mean_period_s"] == pytest.approx(7.0) and s["calculated"]["mean_period_s"] == pytest.approx(6.5)
+    assert s["photo"]["tubes_per_hour"] == pytest.approx(3600 / 7.0)
     assert s["calculated+motion"]["closed_cycles"] == 0 and s["calculated+motion"]["mean_cycle_s"] is None
+    assert s["calculated+motion"]["tubes_per_hour"] is None
     # Figures and the markdown exist and are what they claim.
     for name in rep["figures"]:
         assert (base / "out" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert {f.split("_")[0] for f in rep["figures"]} == {"timeline", "interaction"} and len(rep["figures"]) == 6
     md = (base / "out" / "report.md").read_text()
-    assert "| 2 | B | calculated | stop | (0.000, 0.350, -0.950) | 2.00 | 6.50 |" in md
+    assert "| 2 | B | calculated | stop | (0.000, 0.350, -0.950) | 2.00 | 5.00 | 6.50 |" in md
 
 
 def test_bag_read_independently_with_mcap(run):
@@ -185,7 +193,7 @@ def test_bag_read_independently_with_mcap(run):
     assert [t for t, _ in ind.photos] == pytest.approx([1.0, 8.0, 14.5])
     assert crosscheck.compare(rep, ind) == []
     # ...and notices a report that does not match its bag.
-    rep["cycles"][0]["cycle_time_s"] += 0.1
+    rep["cycles"][0]["period_s"] += 0.1
     rep["cycles"][1]["robots"]["aubo"]["wait_s"] -= 0.2
     assert len(crosscheck.compare(rep, ind)) == 2
 
@@ -204,7 +212,7 @@ def test_unfinished_bag_is_reported_from_its_flushed_part(run, tmp_path):
     rep, _cs, _tl = report.analyse(tmp_path / "killed")
     full = json.loads((base / "out" / "report.json").read_text())
     assert rep["complete"] is False and rep["messages"] == n
-    assert [c["cycle_time_s"] for c in rep["cycles"]] == pytest.approx([c["cycle_time_s"] for c in full["cycles"]])
+    assert [c["period_s"] for c in rep["cycles"]] == pytest.approx([c["period_s"] for c in full["cycles"]])
 
 
 def test_aubo_track_from_joint_states(tmp_path):

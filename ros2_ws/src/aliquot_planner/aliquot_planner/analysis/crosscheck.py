@@ -83,8 +83,8 @@ def compare(rep: dict[str, Any], ind: Independent, tol_s: float = 1e-6) -> list[
             bad.append(f"cycle {c['index']} starts at {c['t_start']} but its photo is at {ind.photos[i][0]}")
         if i + 1 < len(ind.photos):
             want = ind.photos[i + 1][0] - ind.photos[i][0]
-            if not c["closed"] or abs(c["cycle_time_s"] - want) > tol_s:
-                bad.append(f"cycle {c['index']} time {c['cycle_time_s']} vs photo-to-photo {want}")
+            if not c["closed"] or abs(c["period_s"] - want) > tol_s:
+                bad.append(f"cycle {c['index']} period {c['period_s']} vs photo-to-photo {want}")
         for robot, rc in c["robots"].items():
             moving = _time_in(ind.changes.get(robot, []), "MOVING", c["t_start"], c["t_end"], ind.end_s)
             if abs(rc["moving_s"] - moving) > 1e-6 + tol_s:

@@ -1,10 +1,12 @@
 """Cut a run into cycles and measure each (times in s from bag start).
 
-Cycle boundaries (one tube = one cycle): cycle i starts at the log time of the i-th
-events/tube_photographed and ends at the next one; its cycle time is that photo-to-photo period (the
-period of the repeating Figure 2 cycle, what Table 2 reports). The last cycle ends when the last motion
-after its start ends (the last MOVING -> other transition of either robot's status), or at the bag end
-if a robot is still MOVING; it is marked open (closed=False) and kept out of the per-strategy means.
+Cycle boundaries (one tube = one cycle): cycle i's window starts at the log time of the i-th
+events/tube_photographed and ends at the next one; that photo-to-photo period is the throughput's measure
+(period_s, tubes per hour = 3600 / its mean). The cycle time is Table 2's measure: from the photograph to the
+AUBO's release of the tube in the spent rack (the sequencer's `aubo_released` mark on /diagnostics for that
+tube_id; None when the bag has no such mark). The last window ends when the last motion after its start
+ends (the last MOVING -> other transition of either robot's status), or at the bag end if a robot is still
+MOVING; it is marked open (closed=False) and kept out of the period means.
 Robot timelines are the state segments of <robot>/status (a segment lasts from a status sample to the
 next sample with another state); a robot's wait is its IDLE time inside the cycle.
 """
@@ -19,6 +21,10 @@ from typing import Any
 from aliquot_planner.analysis.events import Timeline, margins
 
 ROBOTS = ("delta", "aubo")
+#: The sequencer's diagnostics status of its cycle marks, and the mark that ends Table 2's cycle
+#: (aliquot_planner.cell.cycle.CYCLE_END).
+MARK_STATUS = "aliquot/sequencer/cycle"
+CYCLE_END = "aubo_released"
 
 
 @dataclass(frozen=True)
@@ -70,9 +76,16 @@ class Cycle:
     scenarios: list[str] = field(default_factory=list)
     faults: list[dict[str, Any]] = field(default_factory=list)
     min_margin_m: float | None = None
+    t_released: float | None = None
 
     @property
-    def cycle_time_s(self) -> float:
+    def cycle_time_s(self) -> float | None:
+        """Table 2's cycle [s]: photograph -> the AUBO's release of the tube (None without the mark)."""
+        return None if self.t_released is None else self.t_released - self.t_start
+
+    @property
+    def period_s(self) -> float:
+        """Photo-to-photo period [s] (the throughput's measure; the open last window's is not one)."""
         return self.t_end - self.t_start
 
 
@@ -127,6 +140,7 @@ def cycles(tl: Timeline, labels: dict[str, str] | None = None) -> list[Cycle]:
     """
     segs = {r: segments(tl.status.get(r, []), tl.end_s) for r in ROBOTS}
     marg = margins(tl)
+    released = release_times(tl)
     out: list[Cycle] = []
     photos = tl.photos
     for i, (t0, photo) in enumerate(photos):
@@ -138,6 +152,7 @@ def cycles(tl: Timeline, labels: dict[str, str] | None = None) -> list[Cycle]:
         plan = plans[-1] if plans else None
         c = Cycle(index=i + 1, tube_id=photo.tube_id, t_start=t0, t_end=t1, closed=closed,
                   aliquot_count=photo.aliquot_count, aliquot_volume_m3=photo.aliquot_volume_m3)
+        c.t_released = next((t for t in released.get(photo.tube_id, []) if t >= t0), None)
         if plan is not None:
             c.mode, c.point_m, c.t_meet_s = plan.mode, list(plan.point_m), plan.t_meet_s
             c.predicted_delay_s, c.saved_s = plan.predicted_delay_s, plan.saved_s
@@ -173,17 +188,31 @@ def cycles(tl: Timeline, labels: dict[str, str] | None = None) -> list[Cycle]:
     return out
 
 
+def release_times(tl: Timeline) -> dict[str, list[float]]:
+    """tube_id → log times [s] of the sequencer's release marks (Table 2's cycle end), in order."""
+    out: dict[str, list[float]] = {}
+    for t, d in tl.diagnostics:
+        v = d.get("values") or {}
+        if d.get("name") == MARK_STATUS and v.get("mark") == CYCLE_END and v.get("tube_id"):
+            out.setdefault(v["tube_id"], []).append(t)
+    return out
+
+
 def summary(cs: list[Cycle]) -> dict[str, dict[str, Any]]:
-    """Per strategy: closed-cycle count, mean and stdev of cycle time, mean waits [s], faults."""
+    """Per strategy: cycle count, mean and stdev of Table 2's cycle time (photograph -> release), the mean
+    photo-to-photo period of the closed windows and its tubes per hour, mean waits [s], faults."""
     out: dict[str, dict[str, Any]] = {}
     for label in sorted({c.strategy for c in cs}):
         group = [c for c in cs if c.strategy == label]
-        closed = [c.cycle_time_s for c in group if c.closed]
+        times = [c.cycle_time_s for c in group if c.cycle_time_s is not None]
+        periods = [c.period_s for c in group if c.closed]
         out[label] = {
             "cycles": len(group),
-            "closed_cycles": len(closed),
-            "mean_cycle_s": statistics.fmean(closed) if closed else None,
-            "stdev_cycle_s": statistics.stdev(closed) if len(closed) > 1 else (0.0 if closed else None),
+            "closed_cycles": len(periods),
+            "mean_cycle_s": statistics.fmean(times) if times else None,
+            "stdev_cycle_s": statistics.stdev(times) if len(times) > 1 else (0.0 if times else None),
+            "mean_period_s": statistics.fmean(periods) if periods else None,
+            "tubes_per_hour": 3600.0 / statistics.fmean(periods) if periods else None,
             "mean_wait_s": {r: statistics.fmean([c.robots[r].wait_s for c in group]) for r in ROBOTS},
             "faults": sum(len(c.faults) for c in group),
             "min_margin_m": min([c.min_margin_m for c in group if c.min_margin_m is not None], default=None),
@@ -195,6 +224,7 @@ def as_dict(c: Cycle) -> dict[str, Any]:
     """A cycle as plain JSON-ready data (with cycle_time_s)."""
     d = asdict(c)
     d["cycle_time_s"] = c.cycle_time_s
+    d["period_s"] = c.period_s
     for r in d["robots"].values():
         for s in r["segments"]:
             s["duration"] = s["t1"] - s["t0"]

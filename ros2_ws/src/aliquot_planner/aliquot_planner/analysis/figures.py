@@ -44,7 +44,8 @@ def timeline_chart(cs: list[Cycle], tl: Timeline, label: str, out: Path) -> Path
         meet = _meet_rel(c, tl)
         if meet is not None:
             ax.plot([meet, meet], [row - 2.4, row - 0.6], color="k", lw=1.2)
-        ax.plot([c.cycle_time_s] * 2, [row - 2.4, row - 0.6], color="tab:green", lw=1.2)
+        if c.cycle_time_s is not None:      # Table 2's cycle end: the AUBO released the tube
+            ax.plot([c.cycle_time_s] * 2, [row - 2.4, row - 0.6], color="tab:green", lw=1.2)
     ax.set_yticks(ticks, names)
     ax.invert_yaxis()
     ax.set_xlabel("time since the tube was photographed [s]")

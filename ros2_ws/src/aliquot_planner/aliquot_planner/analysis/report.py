@@ -54,24 +54,29 @@ def markdown(rep: dict[str, Any], figs: list[Path]) -> str:
              f"{'complete bag' if rep['complete'] else 'UNFINISHED bag (recorder killed): read up to its last flush'}; "
              f"{len(rep['cycles'])} cycles, {len(rep['faults'])} fault samples, {len(rep['rejections'])} rejections, "
              f"{len(rep['decode_errors'])} undecodable payloads.", "",
-             "Cycle = photo-to-photo period of one tube (events/tube_photographed); the last cycle is open "
-             "(ends at the last motion) and is not in the means. Wait = IDLE time of a robot in the cycle.", "",
+             "Cycle = Table 2's measure: the photograph of a tube (events/tube_photographed) to the AUBO's release "
+             "of it in the spent rack (the sequencer's mark). Period = photo-to-photo, the throughput's measure "
+             "(tubes/h = 3600 / mean period); the last window is open (ends at the last motion) and is not in the "
+             "period means. Wait = IDLE time of a robot in the window.", "",
              "## Per strategy", "",
-             "| strategy | cycles | closed | mean cycle [s] | stdev [s] | delta wait [s] | AUBO wait [s] | faults | min margin [m] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| strategy | cycles | closed | mean cycle [s] | stdev [s] | mean period [s] | tubes/h | delta wait [s] | "
+             "AUBO wait [s] | faults | min margin [m] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, s in rep["summary"].items():
         lines.append(f"| {label} | {s['cycles']} | {s['closed_cycles']} | {_f(s['mean_cycle_s'])} | "
-                     f"{_f(s['stdev_cycle_s'])} | {_f(s['mean_wait_s']['delta'])} | {_f(s['mean_wait_s']['aubo'])} | "
+                     f"{_f(s['stdev_cycle_s'])} | {_f(s['mean_period_s'])} | {_f(s['tubes_per_hour'], 1)} | "
+                     f"{_f(s['mean_wait_s']['delta'])} | {_f(s['mean_wait_s']['aubo'])} | "
                      f"{s['faults']} | {_f(s['min_margin_m'], 3)} |")
     lines += ["", "## Cycles", "",
-              "| # | tube | strategy | mode | point [m] | delay [s] | cycle [s] | delta move/wait [s] | "
+              "| # | tube | strategy | mode | point [m] | delay [s] | cycle [s] | period [s] | delta move/wait [s] | "
               "AUBO move/wait [s] | min margin [m] | faults |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in rep["cycles"]:
         pt = "-" if c["point_m"] is None else "(" + ", ".join(f"{x:.3f}" for x in c["point_m"]) + ")"
         d, a = c["robots"]["delta"], c["robots"]["aubo"]
         lines.append(f"| {c['index']} | {c['tube_id']} | {c['strategy']} | {c['mode'] or '-'} | {pt} | "
-                     f"{_f(c['predicted_delay_s'])} | {_f(c['cycle_time_s'])}{'' if c['closed'] else ' (open)'} | "
+                     f"{_f(c['predicted_delay_s'])} | {_f(c['cycle_time_s'])} | "
+                     f"{_f(c['period_s'])}{'' if c['closed'] else ' (open)'} | "
                      f"{_f(d['moving_s'])}/{_f(d['wait_s'])} | {_f(a['moving_s'])}/{_f(a['wait_s'])} | "
                      f"{_f(c['min_margin_m'], 3)} | {len(c['faults'])} |")
     lines += ["", "## Timelines", ""]

@@ -33,7 +33,9 @@ def _report(args: argparse.Namespace) -> int:
           f"{'complete' if rep['complete'] else 'UNFINISHED'} bag")
     for label, s in rep["summary"].items():
         mean = "-" if s["mean_cycle_s"] is None else f"{s['mean_cycle_s']:.2f} s"
-        print(f"  {label}: {s['closed_cycles']} closed cycles, mean cycle {mean}, faults {s['faults']}")
+        tph = "-" if s["tubes_per_hour"] is None else f"{s['tubes_per_hour']:.1f}"
+        print(f"  {label}: {s['cycles']} cycles, mean cycle (photo -> release) {mean}, {s['closed_cycles']} "
+              f"closed periods, {tph} tubes/h, faults {s['faults']}")
     print(f"report: {out / 'report.md'}")
     return 0
 
