@@ -13,6 +13,8 @@ sequencer:
     sample_dt_s: 0.05             # trajectory point spacing [s]
     motion_timeout_margin_s: 5.0  # a motion not finished this long after its planned end aborts the cycle
     event_timeout_s: 20.0         # photograph / plan not received within this time aborts the cycle
+    speed_profile: ""             # cell.yaml timing profile: section6 | lab; "" = cell.yaml's timing.profile (the
+                                  # coordinator reads the same cell.yaml: give both the same profile)
 
     # --- the cycle (shared with the DES) ---
     delta_fast_accel_mps2: 2.0    # ramps of the fast moves (0 = constant speed v0, the paper's Eq. 31): the

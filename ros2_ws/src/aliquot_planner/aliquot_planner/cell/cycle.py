@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -48,9 +48,12 @@ STRATEGY_TITLES = {
 
 
 # ----------------------------------------------------------------------------------------------- actions
+# Each action names its `kind`: the method of a cell.runner.Runner that executes it.
 @dataclass
 class Move:
     """Run a motion; answered with the time it ended."""
+
+    kind: ClassVar[str] = "move"
 
     motion: mo.Motion
     tube: int | None = None
@@ -60,6 +63,8 @@ class Move:
 class Wait:
     """Wait for a signal; answered with (time signalled, value)."""
 
+    kind: ClassVar[str] = "wait"
+
     key: tuple
 
 
@@ -67,12 +72,16 @@ class Wait:
 class Poll:
     """A signal's (time, value) if it is already set, else None; answered at once (never waits)."""
 
+    kind: ClassVar[str] = "poll"
+
     key: tuple
 
 
 @dataclass
 class Signal:
     """Set a signal (other script's Wait returns); answered at once."""
+
+    kind: ClassVar[str] = "signal"
 
     key: tuple
     value: Any = None
@@ -82,6 +91,8 @@ class Signal:
 class Until:
     """Wait until an absolute time; answered with the time."""
 
+    kind: ClassVar[str] = "until"
+
     t: float
 
 
@@ -89,10 +100,14 @@ class Until:
 class Now:
     """Answered with the current time."""
 
+    kind: ClassVar[str] = "now"
+
 
 @dataclass
 class SetScenario:
     """Switch the active zone scenario (and what the AUBO carries) once both robots are inside its limits."""
+
+    kind: ClassVar[str] = "set_scenario"
 
     scenario: str
     carrying: str | None
@@ -102,6 +117,8 @@ class SetScenario:
 class SetCarrying:
     """What the AUBO carries changed (the scenario stays); drives the orientation limit (Eq. 16/17)."""
 
+    kind: ClassVar[str] = "set_carrying"
+
     carrying: str | None
 
 
@@ -109,12 +126,16 @@ class SetCarrying:
 class Photograph:
     """Wait for the vision result of the tube at the photography point; answered with a TubeInfo."""
 
+    kind: ClassVar[str] = "photograph"
+
     tube: int
 
 
 @dataclass
 class GetPlan:
     """The coordinator's interaction plan for a tube; answered with a PlanInfo."""
+
+    kind: ClassVar[str] = "get_plan"
 
     tube: int
     info: TubeInfo
@@ -124,6 +145,8 @@ class GetPlan:
 class TipInstalled:
     """The delta has a fresh tip at position (published as events/tip_installed)."""
 
+    kind: ClassVar[str] = "tip_installed"
+
     tube: int
     position: np.ndarray
 
@@ -132,6 +155,8 @@ class TipInstalled:
 class Mark:
     """A named instant of the timeline (cycle bookkeeping)."""
 
+    kind: ClassVar[str] = "mark"
+
     name: str
     tube: int
 
@@ -139,6 +164,8 @@ class Mark:
 @dataclass
 class GoTo:
     """Bring a robot to the start of its script by the runner's own means (not part of the cycle)."""
+
+    kind: ClassVar[str] = "goto"
 
     robot: str
     point: np.ndarray

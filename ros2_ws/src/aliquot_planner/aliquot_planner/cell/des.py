@@ -1,5 +1,6 @@
 """Discrete-event simulation of the cycle: the robot scripts of cell.cycle run in simulated time, no ROS.
 
+The scripts run through a DesRunner (the cell.runner interface the sequencer's CellRunner shares).
 Events are the scripts' actions; a Move takes its motion's duration, a Wait that blocks resumes when the
 signal is set plus the cell's handshake time, everything else is instantaneous. The photograph answers with
 the next tube of the given list, and the plan is the solver's (what the coordinator computes).
@@ -13,6 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aliquot_planner.cell import cycle as cy
+from aliquot_planner.cell.runner import Runner
+from aliquot_planner.cell.trajectories import is_still as _still
 
 
 @dataclass
@@ -68,24 +71,101 @@ class DeadlockError(RuntimeError):
     """Both scripts wait for signals that never come."""
 
 
-def simulate(model: cy.CycleModel, tubes: list[cy.TubeInfo]) -> SimResult:
+#: A DesRunner method's answer when the script must wait for the event loop (a motion, a signal, a time).
+SUSPEND = object()
+
+
+class DesRunner(Runner):
+    """The simulated cell: each method answers at once or schedules the script's resumption and SUSPENDs."""
+
+    def __init__(self, model: cy.CycleModel, tubes: list[cy.TubeInfo]):
+        super().__init__()
+        self.model, self.tubes = model, tubes
+        self.res = SimResult()
+        self.t = 0.0                      # the time of the robot being advanced [s]
+        self.queue: list[tuple[float, int, str, object]] = []
+        self.seq = itertools.count()
+        self.signals: dict[tuple, tuple[float, object]] = {}
+        self.waiting: dict[tuple, list[str]] = {}
+        self.scenario = ["interaction", None]   # the runner starts in interaction (robots anywhere but the table)
+
+    def resume(self, t: float, robot: str, value) -> None:
+        """Resume a robot's script at time t with value."""
+        heapq.heappush(self.queue, (t, next(self.seq), robot, value))
+
+    def move(self, robot, act):
+        t, d = self.t, act.motion.duration
+        if d > 0 and not _still(act.motion):
+            d += self.model.params.motion_latency_s
+        self.res.intervals.append(Interval(robot, act.motion.name, act.tube, t, t + d, act.motion,
+                                           (self.scenario[0], self.scenario[1])))
+        self.resume(t + d, robot, t + d)
+        return SUSPEND
+
+    def wait(self, robot, act):
+        if act.key in self.signals:
+            return self.signals[act.key]
+        self.waiting.setdefault(act.key, []).append(robot)
+        return SUSPEND
+
+    def poll(self, robot, act):
+        return self.signals.get(act.key)
+
+    def signal(self, robot, act):
+        self.signals[act.key] = (self.t, act.value)
+        for w in self.waiting.pop(act.key, []):
+            self.resume(self.t + self.model.params.handshake_s, w, (self.t, act.value))
+
+    def until(self, robot, act):
+        if act.t > self.t:
+            self.resume(act.t, robot, act.t)
+            return SUSPEND
+        return self.t
+
+    def now(self, robot, act):
+        return self.t
+
+    def set_scenario(self, robot, act):
+        self.scenario[:] = [act.scenario, act.carrying]
+        self.res.scenarios.append((self.t, act.scenario, act.carrying))
+
+    def set_carrying(self, robot, act):
+        self.scenario[1] = act.carrying
+        self.res.scenarios.append((self.t, self.scenario[0], act.carrying))
+
+    def photograph(self, robot, act):
+        src = self.tubes[act.tube]
+        info = cy.TubeInfo(src.tube_id, self.t, tuple(src.levels_m), src.aliquot_count, src.aliquot_volume_m3)
+        self.res.photos[act.tube] = info
+        return info
+
+    def get_plan(self, robot, act):
+        plan = self.model.plan(act.info)        # what the coordinator computes
+        self.res.plans[act.tube] = plan
+        return plan
+
+    def tip_installed(self, robot, act):
+        self.res.tips[act.tube] = self.t
+
+    def mark(self, robot, act):
+        self.res.marks[(act.name, act.tube)] = self.t
+
+    def goto(self, robot, act):
+        return None
+
+
+def simulate(model: cy.CycleModel, tubes: list[cy.TubeInfo], runner: DesRunner | None = None) -> SimResult:
     """Run both scripts of model over the tubes (t_photo of each is filled in) and return the timeline."""
     if len(tubes) < model.cycles:
         raise ValueError(f"{model.cycles} cycles need {model.cycles} tubes, got {len(tubes)}")
-    res = SimResult()
-    hs = model.params.handshake_s
+    run = runner or DesRunner(model, tubes)
     scripts = {"aubo": cy.aubo_script(model), "delta": cy.delta_script(model)}
-    seq = itertools.count()
-    queue: list[tuple[float, int, str, object]] = []
-    signals: dict[tuple, tuple[float, object]] = {}
-    waiting: dict[tuple, list[str]] = {}
     done: set[str] = set()
-    scenario = ["interaction", None]   # the runner starts in interaction (robots anywhere but the table)
     for r in scripts:
-        heapq.heappush(queue, (0.0, next(seq), r, None))
-
-    while queue:
-        t, _, robot, value = heapq.heappop(queue)
+        run.resume(0.0, r, None)
+    while run.queue:
+        t, _, robot, value = heapq.heappop(run.queue)
+        run.t = t
         gen = scripts[robot]
         while True:
             try:
@@ -93,77 +173,13 @@ def simulate(model: cy.CycleModel, tubes: list[cy.TubeInfo]) -> SimResult:
             except StopIteration:
                 done.add(robot)
                 break
-            value = None
-            if isinstance(act, cy.Move):
-                d = act.motion.duration
-                if d > 0 and not _still(act.motion):
-                    d += model.params.motion_latency_s
-                res.intervals.append(Interval(robot, act.motion.name, act.tube, t, t + d, act.motion,
-                                              (scenario[0], scenario[1])))
-                heapq.heappush(queue, (t + d, next(seq), robot, t + d))
+            value = run.dispatch(robot, act)
+            if value is SUSPEND:
                 break
-            if isinstance(act, cy.Wait):
-                if act.key in signals:
-                    value = signals[act.key]
-                    continue
-                waiting.setdefault(act.key, []).append(robot)
-                break
-            if isinstance(act, cy.Poll):
-                value = signals.get(act.key)
-                continue
-            if isinstance(act, cy.Signal):
-                signals[act.key] = (t, act.value)
-                for w in waiting.pop(act.key, []):
-                    heapq.heappush(queue, (t + hs, next(seq), w, (t, act.value)))
-                continue
-            if isinstance(act, cy.Until):
-                if act.t > t:
-                    heapq.heappush(queue, (act.t, next(seq), robot, act.t))
-                    break
-                value = t
-                continue
-            if isinstance(act, cy.Now):
-                value = t
-                continue
-            if isinstance(act, cy.Photograph):
-                src = tubes[act.tube]
-                info = cy.TubeInfo(src.tube_id, t, tuple(src.levels_m), src.aliquot_count, src.aliquot_volume_m3)
-                res.photos[act.tube] = info
-                value = info
-                continue
-            if isinstance(act, cy.GetPlan):
-                plan = model.plan(act.info)
-                res.plans[act.tube] = plan
-                value = plan
-                continue
-            if isinstance(act, cy.SetScenario):
-                scenario[:] = [act.scenario, act.carrying]
-                res.scenarios.append((t, act.scenario, act.carrying))
-                continue
-            if isinstance(act, cy.SetCarrying):
-                scenario[1] = act.carrying
-                res.scenarios.append((t, scenario[0], act.carrying))
-                continue
-            if isinstance(act, cy.TipInstalled):
-                res.tips[act.tube] = t
-                continue
-            if isinstance(act, cy.Mark):
-                res.marks[(act.name, act.tube)] = t
-                continue
-            if isinstance(act, cy.GoTo):
-                continue
-            raise TypeError(f"unknown action {act!r}")
-        res.end_s = max(res.end_s, t)
+        run.res.end_s = max(run.res.end_s, t)
     if len(done) != len(scripts):
-        raise DeadlockError(f"scripts {sorted(set(scripts) - done)} wait for {sorted(waiting)}")
-    return res
-
-
-def _still(motion) -> bool:
-    """True for a motion that does not move (a dwell: no trajectory is sent, so no completion latency)."""
-    t = np.linspace(0.0, motion.duration, 7)
-    pts, tr = motion.point(t), motion.turn(t)
-    return float(np.max(np.abs(pts - pts[0]))) < 1e-7 and float(np.max(np.abs(tr - tr[0]))) < 1e-9
+        raise DeadlockError(f"scripts {sorted(set(scripts) - done)} wait for {sorted(run.waiting)}")
+    return run.res
 
 
 def tubes_from_vision(tubes) -> list[cy.TubeInfo]:
