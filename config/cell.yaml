@@ -264,7 +264,9 @@ timing:
       # speeds for Section 7), with why. One value is FITTED, on Table 2's baseline row only (interaction at the
       # photographing point, 2 s and 4 s): `aliquot experiments --profile lab --fit` refits it and prints the
       # prediction error of the other six numbers.
-      aubo_free_speed_mps: 2.8         # AUBO-i5 datasheet (the paper's ref. [27]): tool speed <= 2.8 m/s (empty gripper)
+      aubo_free_speed_mps: 1.0         # ASSUMED, below the AUBO-i5 datasheet's tool speed (<= 2.8 m/s, ref. [27]):
+                                       # its joint speed (150 deg/s) binds first on these routes; 1 m/s keeps
+                                       # every free move within the driver's 2.5 rad/s (offline plan check)
       aubo_free_accel_mps2: 2.0        # ASSUMED: the datasheet gives no tool acceleration; a cautious lab value
       aubo_rack_speed_mps: 0.25        # ASSUMED: slow enough to enter a rack position without touching its walls
       delta_free_speed_mps: 1.0        # ASSUMED: the C4-1100's rated speed is not in our sources; 1 m/s with a tip on

@@ -23,8 +23,12 @@ sequencer:
     delta_home_tip_m: [0.0, 0.0, -0.72]   # tip at the home position P_h (0, 0, -0.57) m + the 0.15 m tool
     delta_home_speed_mps: 0.05    # to and from P_h (top of the workspace: large joint rates per m/s)
     delta_return_home: true       # end a run with the delta at P_h (scenario home); a run starts at the new tips
-    aubo_free_speed_mps: 0.25     # the AUBO's tube mouth on free moves (empty, or with a spent tube)
-    aubo_free_accel_mps2: 0.50
+    # The free limits: the empty gripper only. Every move with a tube in the gripper (filled, or spent and still
+    # wet) runs under the tube limits of cell.yaml timing (tube_speed_mps, tube_accel_mps2: Section 6.2) with the
+    # tube upright (Eq. 17). Section 6 gives no free speed of the AUBO: ASSUMED, a tenth of the AUBO-i5
+    # datasheet's 2.8 m/s tool speed; the lab profile (cell.yaml timing.profiles.lab) sets its own.
+    aubo_free_speed_mps: 0.25     # the AUBO's flange-held tool point on free moves (empty gripper)
+    aubo_free_accel_mps2: 0.50    # ASSUMED (no datasheet figure)
     aubo_rack_lift_m: 0.10        # approach height above a rack position
     aubo_rack_speed_mps: 0.10     # into and out of a rack
     aubo_grip_s: 0.3

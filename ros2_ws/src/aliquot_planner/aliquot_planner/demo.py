@@ -492,7 +492,8 @@ def write_report(out: Path, table: str, contacts: dict, failures: list[str], rep
     """build/demo/report.md: the table, the contact count, the bag and the bag report's figures."""
     figs = sorted(rep_dir.glob("*.png")) if rep_dir.is_dir() else []
     md = ["# Emulated cell: Table 2 strategies", "",
-          f"Cycle time = photograph → delta at the small-tube zone (Section 6.1), {n} tube(s) per run, cell time "
+          f"Cycle time = photograph → the AUBO's release of the tube in the spent rack (Table 2's measure), "
+          f"{n} tube(s) per run, cell time "
           f"(the cell ran ×{k:g} faster; measured times × {k:g}). DES = `aliquot experiments` on the same tubes.",
           "", "```", table, "```", "",
           "The DES column again: `aliquot experiments --config build/demo/cell_run.yaml --params "

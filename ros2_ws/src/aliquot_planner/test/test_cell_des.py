@@ -186,3 +186,57 @@ def test_bad_model_inputs_are_refused():
         SETUP.model("photo", -1.0, 1)
     with pytest.raises(ValueError):
         des.simulate(SETUP.model("photo", 2.0, 5), TUBES[:2])
+
+
+# ----------------------------------------------------------------------------------- beyond the paper
+def _dosing(setup):
+    return dataclasses.replace(setup, params=dataclasses.replace(setup.params, use_dosing_scenario=True))
+
+
+LAB = ex.load_setup(cell=CELL, zones_dir=None, profile="lab")
+LAB = dataclasses.replace(LAB, params=dataclasses.replace(LAB.params, motion_latency_s=0.0, handshake_s=0.0))
+
+
+def test_pipeline_does_not_overlap_without_the_dosing_scenario():
+    """Safety first: without the dosing zones in force the AUBO waits for the delta, as in the paper."""
+    s = dataclasses.replace(LAB, params=dataclasses.replace(LAB.params, use_dosing_scenario=False))
+    a = des.simulate(s.model("pipeline", 2.0, 4), ex.tube_list(4))
+    b = des.simulate(s.model("motion", 2.0, 4), ex.tube_list(4))
+    assert a.periods() == pytest.approx(b.periods()) and a.cycle_times() == pytest.approx(b.cycle_times())
+    for k in range(1, 4):
+        back = [i for i in a.intervals if i.robot == "delta" and i.name == "to_new_tips" and i.tube == k - 1][0]
+        go = [i for i in a.intervals if i.robot == "aubo" and i.name == "to_new_rack" and i.tube == k][0]
+        assert go.t0 >= back.t1 - 1e-9
+
+
+def test_pipeline_fetches_the_next_tube_while_the_delta_doses_and_is_faster():
+    s = _dosing(LAB)
+    tubes = ex.tube_list(8)
+    r = des.simulate(s.model("pipeline", 2.0, 8), tubes)
+    overlapped = 0
+    for k in range(1, 8):
+        dose = [i for i in r.intervals if i.robot == "delta" and i.name == "dispense" and i.tube == k - 1][0]
+        go = [i for i in r.intervals if i.robot == "aubo" and i.name == "to_new_rack" and i.tube == k][0]
+        overlapped += go.t0 < dose.t1
+    assert overlapped >= 5
+    best = max(des.simulate(s.model(st, 2.0, 8), tubes).tubes_per_hour() for st in cy.PAPER_STRATEGIES)
+    assert r.tubes_per_hour() > 1.2 * best
+    # the delta never does two things at once, nor the AUBO
+    for robot in ("aubo", "delta"):
+        iv = sorted((i for i in r.intervals if i.robot == robot), key=lambda i: i.t0)
+        assert all(b.t0 >= a.t1 - 1e-9 for a, b in zip(iv[:-1], iv[1:], strict=True))
+
+
+def test_pipeline_meeting_uses_the_real_profiles():
+    """The AUBO plans the meeting from the delta's release and real (ramped) flight; the tip follows the tube
+    through the intake (on this layout the tube reaches the red line's end first: see the README)."""
+    s = _dosing(LAB)
+    r = des.simulate(s.model("pipeline", 4.0, 3), ex.tube_list(3))
+    for k in range(3):
+        line = [i for i in r.intervals if i.robot == "aubo" and i.name in ("along_line", "turn_and_along_line")
+                and i.tube == k][0]
+        track = [i for i in r.intervals if i.robot == "delta" and i.name == "meet_and_intake_in_motion"
+                 and i.tube == k][0]
+        ts = np.linspace(track.t1 - 0.5 * (track.t1 - track.t0), track.t1, 20)
+        tip, mouth = track.motion.point(ts - track.t0), line.motion.point(ts - line.t0)
+        assert np.max(np.abs(tip[:, :2] - mouth[:, :2])) < 1e-9

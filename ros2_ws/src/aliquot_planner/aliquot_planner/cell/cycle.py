@@ -35,7 +35,14 @@ STRATEGIES: dict[str, tuple[str, bool]] = {
     "stop": ("stop", False),            # interaction at the calculated point
     "photo_motion": ("photo", True),    # at the photographing point, liquid intake in motion
     "motion": ("motion", True),         # at the calculated point, liquid intake in motion
+    "pipeline": ("motion", True),       # beyond the paper: as motion, the AUBO fetching the next tube while
+                                        # the delta doses, the meeting planned from real release and profiles
 }
+#: The paper's four (Table 2).
+PAPER_STRATEGIES = ("photo", "stop", "photo_motion", "motion")
+#: Strategies in which the AUBO fetches the next tube while the delta doses (only under the `dosing`
+#: scenario, whose zones keep the two robots apart; otherwise the AUBO waits for the delta as in the paper).
+OVERLAP = frozenset({"pipeline"})
 #: The cycle's bounds (Table 2): the photograph of tube k (TubeInfo.t_photo) to this mark of tube k.
 CYCLE_END = "aubo_released"
 
@@ -44,6 +51,7 @@ STRATEGY_TITLES = {
     "stop": "Interaction at the calculated point",
     "photo_motion": "Interaction at the photographing point, liquid intake in motion",
     "motion": "Interaction at the calculated point, liquid intake in motion",
+    "pipeline": "Beyond the paper: next tube fetched while the delta doses, meeting in motion from real profiles",
 }
 
 
@@ -223,6 +231,11 @@ class CycleModel:
         if self.cycles < 1:
             raise ValueError("cycles must be >= 1")
 
+    @property
+    def overlaps(self) -> bool:
+        """The AUBO fetches the next tube while the delta doses (an OVERLAP strategy under the dosing scenario)."""
+        return self.strategy in OVERLAP and self.params.use_dosing_scenario
+
     # --- geometry
     @property
     def base_xy(self) -> np.ndarray:
@@ -347,12 +360,30 @@ class CycleModel:
         return solver.Problem(t0=delay_s, t1=self.t1, v0=tm.v_free, v1=tm.tube_speed, a=tm.tube_accel, x0=x0,
                               y0=y0, y1=line.y1, segment_m=self.segment, dwell_s=dwell, next_xy=(nx, ny))
 
-    def plan(self, info: TubeInfo) -> PlanInfo:
-        """The coordinator's decision for this strategy and delay (Section 6.2), absolute times."""
+    def plan(self, info: TubeInfo, release_at: float | None = None) -> PlanInfo:
+        """The coordinator's decision for this strategy and delay (Section 6.2), absolute times. release_at
+        [s, absolute]: when the delta can be released at the earliest (busy with the previous tube), else the
+        experiment's delay alone."""
         mode = STRATEGIES[self.strategy][0]
-        sol = solver.solve(self.problem(self.delay_s, info), mode)
+        delay = self.delay_s if release_at is None else max(self.delay_s, release_at - info.t_photo)
+        sol = solver.solve(self.problem(delay, info), mode)
         return PlanInfo(mode, info.t_photo + sol.t_meet_s, np.asarray(self.line.to_cell(0.0, sol.y_m)),
                         sol.delay_s)
+
+    def release_time(self, plan: PlanInfo) -> float:
+        """The delta's release [s, absolute] a plan assumed: Eq. 31 inverted, t_meet - |P_meet - P_release| / v0."""
+        d = float(np.linalg.norm(np.asarray(plan.point)[:2] - self.layout.new_tips[:2]))
+        return plan.t_meet - d / self.timing.v_free
+
+    def meeting_time(self, t_line: float, t_release: float) -> float:
+        """When the delta, released at new tips at t_release [s] and flying with its real profile (ramps), meets
+        the tube that starts along the red line at t_line [s] and accelerates to v1 (no braking before the
+        meeting): Eqs. 31 and 36 with both robots' true velocity profiles."""
+        line = mo.line_motion("aubo", "along_line", self.layout.photo_point, self.layout.direction,
+                              self.line_profile(0.0, None), "tube")
+        t, _ = intercept(line, t_line, self.layout.new_tips, t_release, self.timing.v_free,
+                         float(self.layout.delta_approach_z), a=self.params.delta_fast_accel_mps2)
+        return t
 
 
 def intercept(tube: mo.Motion, t_tube0: float, p_from: np.ndarray, t_now: float, v: float, z: float,
@@ -399,7 +430,7 @@ def aubo_script(m: CycleModel):
     yield GoTo("aubo", cur, az_spent)
     for k in range(m.cycles):
         above_new = m.above(lay.new_rack)
-        if k > 0 and p.aubo_return_waits_for_delta:
+        if k > 0 and p.aubo_return_waits_for_delta and not m.overlaps:
             yield Wait(("delta_at_new_tips", k - 1))   # the delta's rods hang over the AUBO's way while it doses
         yield Move(m.aubo_route("to_new_rack", cur, above_new, (az_spent, az_new), carrying=None, slow=False), k)
         yield Move(m.aubo_vertical("into_new_rack", above_new, lay.new_rack, None, az_new), k)
@@ -450,7 +481,10 @@ def aubo_script(m: CycleModel):
             yield Move(line, k)
             here = line.end
         else:
-            brake_at = (plan.t_meet - t_line) + m.intake_s(info.levels_m)
+            t_meet = plan.t_meet
+            if m.strategy in OVERLAP:    # the meeting from the delta's release and both real profiles
+                t_meet = m.meeting_time(t_line, m.release_time(plan))
+            brake_at = (t_meet - t_line) + m.intake_s(info.levels_m)
             line = mo.line_motion("aubo", "along_line", lay.photo_point, lay.direction,
                                   m.line_profile(0.0, max(brake_at, 0.0)), "tube", az_line)
             yield Signal(("line", k), (t_line, line))
@@ -526,16 +560,21 @@ def delta_script(m: CycleModel):
                 yield Move(last, k)
         t_w = yield Now()
         yield Signal(("withdrawn", k), t_w)
+        cur = last.end
+        rest = [m.delta_fly("to_small_tubes", cur, lay.small_tubes), mo.hold("delta", "dispense", lay.small_tubes,
+                                                                              m.dispense_s(info)),
+                m.delta_fly("to_used_tips", lay.small_tubes, lay.used_tips),
+                mo.hold("delta", "drop_tip", lay.used_tips, m.tip_drop_s()),
+                m.delta_fly("to_new_tips", lay.used_tips, lay.new_tips)]
+        # the earliest release with the next tip (what the coordinator's predictor estimates in the cell)
+        yield Signal(("delta_free", k), t_w + sum(x.duration for x in rest) + m.tip_pick_s())
         if p.dosing_waits_for_aubo:
             yield Wait(("aubo_left", k))
         yield SetScenario(dosing, "tube")
-        cur = last.end
-        yield Move(m.delta_fly("to_small_tubes", cur, lay.small_tubes), k)
+        yield Move(rest[0], k)
         yield Mark("delta_at_dosing", k)
-        yield Move(mo.hold("delta", "dispense", lay.small_tubes, m.dispense_s(info)), k)
-        yield Move(m.delta_fly("to_used_tips", lay.small_tubes, lay.used_tips), k)
-        yield Move(mo.hold("delta", "drop_tip", lay.used_tips, m.tip_drop_s()), k)
-        yield Move(m.delta_fly("to_new_tips", lay.used_tips, lay.new_tips), k)
+        for mv in rest[1:]:
+            yield Move(mv, k)
         yield Signal(("delta_at_new_tips", k))
         cur = lay.new_tips.copy()
     if p.delta_return_home:

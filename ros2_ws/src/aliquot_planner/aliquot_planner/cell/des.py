@@ -61,6 +61,11 @@ class SimResult:
         per = self.periods()
         return 3600.0 / float(np.mean(per)) if per else float("nan")
 
+    def busy_s(self, robot: str) -> list[float]:
+        """Per tube: the time a robot spends in its own motions and dwells for that tube [s] (no waiting):
+        3600 / the larger robot's mean is the most tubes per hour any overlap of the two could give."""
+        return [sum(i.t1 - i.t0 for i in self.intervals if i.robot == robot and i.tube == k) for k in sorted(self.photos)]
+
     def waits(self, robot: str) -> float:
         """Total idle time of a robot between its first and last activity [s]."""
         iv = sorted((i for i in self.intervals if i.robot == robot), key=lambda i: i.t0)
@@ -140,7 +145,9 @@ class DesRunner(Runner):
         return info
 
     def get_plan(self, robot, act):
-        plan = self.model.plan(act.info)        # what the coordinator computes
+        # what the coordinator computes, from the delta's earliest release when it is still busy (its predictor)
+        free = self.signals.get(("delta_free", act.tube - 1))
+        plan = self.model.plan(act.info, None if free is None else free[1])
         self.res.plans[act.tube] = plan
         return plan
 

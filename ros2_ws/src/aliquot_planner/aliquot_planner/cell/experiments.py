@@ -262,3 +262,48 @@ def prediction_errors(table: dict[str, dict[float, dict]]) -> dict[str, float]:
     """'strategy@delay' → ours minus the paper's [s], for Table 2's six cells off the baseline row."""
     return {f"{s}@{d:g}s": table[s][d]["cycle_s"] - paper_value(s, d)
             for s in table if s != "photo" for d in table[s] if paper_value(s, d) is not None}
+
+
+def throughput(setups: dict[str, Setup], tubes: list[cy.TubeInfo], delays=(2.0, 4.0),
+               strategies=tuple(cy.STRATEGIES)) -> dict[str, dict[str, dict[str, dict]]]:
+    """profile → strategy → delay → tubes_per_hour, cycle_s and the bound: each robot's own busy time per tube
+    [s] (mean) and 3600 / the larger (the most tubes per hour any overlap could reach); plus, per profile,
+    the paper's best strategy and the gain of each strategy over it [%]."""
+    out: dict[str, dict] = {}
+    for prof, setup in setups.items():
+        table = run_table(setup, tubes, delays, strategies)
+        rows: dict[str, dict] = {}
+        for s, row in table.items():
+            rows[s] = {}
+            for d, cell in row.items():
+                sim = cell["sim"]
+                busy = {r: des.mean(sim.busy_s(r)) * setup.time_scale for r in ("aubo", "delta")}
+                rows[s][f"{d:g}"] = {"tubes_per_hour": cell["tubes_per_hour"], "cycle_s": cell["cycle_s"],
+                                     "busy_s": busy, "bound_tubes_per_hour": 3600.0 / max(busy.values()),
+                                     "bottleneck": max(busy, key=busy.get)}
+        paper = [s for s in rows if s in cy.PAPER_STRATEGIES]
+        best = {d: max(paper, key=lambda s, d=d: rows[s][d]["tubes_per_hour"]) for d in rows[paper[0]]}
+        for s in rows:
+            for d, rec in rows[s].items():
+                ref = rows[best[d]][d]["tubes_per_hour"]
+                rec["gain_vs_paper_best_pct"] = 100.0 * (rec["tubes_per_hour"] - ref) / ref
+        out[prof] = {"strategies": rows, "paper_best": best}
+    return out
+
+
+def format_throughput(tp: dict) -> str:
+    """One table: tubes per hour per strategy and delay under each profile, the gain over the paper's best
+    strategy under the same profile, and the bound (busy time of the busier robot)."""
+    lines = []
+    for prof, data in tp.items():
+        rows = data["strategies"]
+        delays = list(next(iter(rows.values())))
+        lines.append(f"profile {prof}: tubes/h (gain vs the paper's best at that delay) | bound tubes/h "
+                     f"(bottleneck robot's own busy time per tube)")
+        for s, row in rows.items():
+            cells = [f"t0={d}s {row[d]['tubes_per_hour']:6.1f} ({row[d]['gain_vs_paper_best_pct']:+5.1f}%) | bound "
+                     f"{row[d]['bound_tubes_per_hour']:6.1f} ({row[d]['bottleneck']} {row[d]['busy_s'][row[d]['bottleneck']]:.1f} s)"
+                     for d in delays]
+            lines.append(f"  {s:12s} " + "; ".join(cells))
+        lines.append("  paper's best: " + ", ".join(f"t0={d}s {s}" for d, s in data["paper_best"].items()))
+    return "\n".join(lines)

@@ -1,6 +1,7 @@
 """`aliquot experiments`: Table 2 and Sections 6-7 as a discrete-event simulation of the cycle (no ROS)."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import sys
@@ -24,6 +25,11 @@ def register(sub) -> None:
     p.add_argument("--tubes-file", default=None, help="YAML/CSV tube file instead of the seeded tubes")
     p.add_argument("--time-scale", type=float, default=1.0,
                    help="run the cycle this many times faster (results reported in cell time)")
+    p.add_argument("--dosing-scenario", action="store_true",
+                   help="run with the dosing scenario in force (use_dosing_scenario: true), which the overlapping "
+                        "strategy needs to fetch the next tube while the delta doses")
+    p.add_argument("--throughput", action="store_true",
+                   help="also print tubes per hour of every strategy under both profiles (section6, lab) in one table")
     p.add_argument("--fit", action="store_true",
                    help="fit the tube speed v1 on Table 2's baseline row (photo, 2 s and 4 s) and print the "
                         "prediction error of the other six cells")
@@ -53,6 +59,8 @@ def run(args) -> int:
         setup = ex.load_setup(args.config, args.params, zones, args.time_scale, profile=args.profile)
     except ValueError as exc:
         raise SystemExit(f"aliquot experiments: {exc}") from None
+    if args.dosing_scenario:
+        setup = dataclasses.replace(setup, params=dataclasses.replace(setup.params, use_dosing_scenario=True))
     tubes = ex.tube_list(args.tubes, args.seed, args.tubes_file)
     strategies = tuple(args.strategies) if args.strategies else tuple(cy.STRATEGIES)
     for s in strategies:
@@ -63,7 +71,16 @@ def run(args) -> int:
         v1, fitted = ex.fit_baseline(setup, tubes)
         fit = {"tube_speed_mps": v1, "prediction_error_s": ex.prediction_errors(fitted)}
     table = ex.run_table(setup, tubes, tuple(args.delays), strategies)
-    out = {"profile": setup.profile, "cycle": "photograph -> the AUBO's release of the tube in the spent rack",
+    tp = None
+    if args.throughput:
+        setups = {}
+        for prof in ("section6", "lab"):
+            st = ex.load_setup(args.config, args.params, zones, args.time_scale, profile=prof)
+            setups[prof] = dataclasses.replace(st, params=dataclasses.replace(
+                st.params, use_dosing_scenario=setup.params.use_dosing_scenario))
+        tp = ex.throughput(setups, tubes, tuple(args.delays), strategies)
+    out = {"profile": setup.profile, "throughput_by_profile": tp,
+           "use_dosing_scenario": setup.params.use_dosing_scenario, "cycle": "photograph -> the AUBO's release of the tube in the spent rack",
            "throughput": "3600 / mean photo-to-photo period", "tubes": len(tubes),
            "strategies": ex.summary(table), "paper_inconsistencies": ex.paper_inconsistencies(), "fit": fit}
     if args.json == "-":
@@ -86,6 +103,9 @@ def run(args) -> int:
         print(f"Fit on the baseline row: tube speed v1 = {fit['tube_speed_mps']:.4f} m/s; prediction error of the "
               "other cells (ours - paper) [s]: " + ", ".join(f"{k} {v:+.2f}" for k, v in errs.items())
               + (f"; mean |error| {sum(abs(v) for v in errs.values()) / len(errs):.2f} s" if errs else ""))
+    if tp is not None:
+        print(f"Throughput (use_dosing_scenario: {str(setup.params.use_dosing_scenario).lower()}):")
+        print(ex.format_throughput(tp))
     print(f"({time.perf_counter() - t_start:.2f} s)")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
