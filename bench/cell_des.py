@@ -1,18 +1,23 @@
-"""Prints how long the discrete-event simulation takes: the whole Table 2 (4 strategies x 4 delays x N tubes),
-and one offline plan check (guard + contacts) of a two-tube run. Figures only; nothing is asserted."""
+"""Prints how long the discrete-event simulation takes: the whole table (every strategy x 4 delays x N tubes)
+under each speed profile, and one offline plan check (guard + contacts) of a two-tube run. Figures only;
+nothing is asserted."""
 import time
 
+from aliquot_planner.cell import cycle as cy
 from aliquot_planner.cell import experiments as ex
 
 
 def main() -> None:
-    setup = ex.load_setup(zones_dir=None)
-    for n in (1, 5, 20):
-        tubes = ex.tube_list(n)
-        t0 = time.perf_counter()
-        ex.run_table(setup, tubes, (2.0, 4.0, 6.0, 9.0))
-        dt = time.perf_counter() - t0
-        print(f"DES table, {n:2d} tubes per cell: {dt * 1e3:8.1f} ms ({dt / (16 * n) * 1e3:.2f} ms per run)")
+    ns = len(cy.STRATEGIES)
+    for prof in ("section6", "lab"):
+        setup = ex.load_setup(zones_dir=None, profile=prof)
+        for n in (1, 5, 20):
+            tubes = ex.tube_list(n)
+            t0 = time.perf_counter()
+            ex.run_table(setup, tubes, (2.0, 4.0, 6.0, 9.0))
+            dt = time.perf_counter() - t0
+            print(f"DES table ({prof}, {ns} strategies x 4 delays), {n:2d} tubes per cell: {dt * 1e3:8.1f} ms "
+                  f"({dt / (4 * ns * n) * 1e3:.2f} ms per tube cycle)")
     try:
         from aliquot_planner.cell import plancheck
         from aliquot_planner.config import load_cell_config

@@ -88,3 +88,10 @@ def test_json_prints_cycle_and_throughput_beside_the_paper(tmp_path, capsys):
             assert rec["cycle_s"] > 0 and rec["tubes_per_hour"] > 0
             assert rec["paper_cycle_s"] == ex.PAPER_TABLE2[s][0][float(d)]
     assert data["strategies"]["motion"]["2"]["paper_saving_pct"] == pytest.approx(100 * (9.1 - 6.2) / 9.1)
+
+
+def test_a_fit_that_cannot_reach_the_baseline_says_so(tmp_path, capsys):
+    """Section 6's speeds: the intake at 3 mm/s alone outlasts Table 2's 7.1 s after the delay."""
+    assert main(["experiments", "--profile", "section6", "--tubes", "2", "--delays", "2", "4", "--zones",
+                 str(tmp_path / "none"), "--fit"]) == 0
+    assert "not possible with this profile" in capsys.readouterr().out

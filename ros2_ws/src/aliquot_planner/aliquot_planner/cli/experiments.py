@@ -68,8 +68,11 @@ def run(args) -> int:
             raise SystemExit(f"unknown strategy {s!r}; choose from {list(cy.STRATEGIES)}")
     fit = None
     if args.fit:
-        v1, fitted = ex.fit_baseline(setup, tubes)
-        fit = {"tube_speed_mps": v1, "prediction_error_s": ex.prediction_errors(fitted)}
+        try:
+            v1, fitted = ex.fit_baseline(setup, tubes)
+            fit = {"tube_speed_mps": v1, "prediction_error_s": ex.prediction_errors(fitted)}
+        except ValueError as exc:      # e.g. section6: the intake alone outlasts Table 2's baseline
+            fit = {"error": str(exc)}
     table = ex.run_table(setup, tubes, tuple(args.delays), strategies)
     tp = None
     if args.throughput:
@@ -98,7 +101,9 @@ def run(args) -> int:
     print("The paper's own figures, recomputed:")
     for line in out["paper_inconsistencies"]:
         print(f"  - {line}")
-    if fit is not None:
+    if fit is not None and "error" in fit:
+        print(f"Fit on the baseline row: not possible with this profile: {fit['error']}")
+    elif fit is not None:
         errs = fit["prediction_error_s"]
         print(f"Fit on the baseline row: tube speed v1 = {fit['tube_speed_mps']:.4f} m/s; prediction error of the "
               "other cells (ours - paper) [s]: " + ", ".join(f"{k} {v:+.2f}" for k, v in errs.items())
