@@ -480,11 +480,21 @@ def aubo_script(m: CycleModel):
             yield Signal(("line", k), (t0, line))
             yield Move(line, k)
             here = line.end
+        elif m.strategy in OVERLAP:
+            if lead:
+                yield Move(mo.chain("photo_turn", *lead), k)
+            if m.overlaps:      # the red line is the interaction zone's: not entered while the delta doses
+                yield Wait(("interaction", k))
+            t_line = yield Now()
+            # the meeting from the delta's release and both robots' real velocity profiles, at the real start
+            brake_at = (m.meeting_time(t_line, m.release_time(plan)) - t_line) + m.intake_s(info.levels_m)
+            line = mo.line_motion("aubo", "along_line", lay.photo_point, lay.direction,
+                                  m.line_profile(0.0, max(brake_at, 0.0)), "tube", az_line)
+            yield Signal(("line", k), (t_line, line))
+            yield Move(line, k)
+            here = line.end
         else:
-            t_meet = plan.t_meet
-            if m.strategy in OVERLAP:    # the meeting from the delta's release and both real profiles
-                t_meet = m.meeting_time(t_line, m.release_time(plan))
-            brake_at = (t_meet - t_line) + m.intake_s(info.levels_m)
+            brake_at = (plan.t_meet - t_line) + m.intake_s(info.levels_m)
             line = mo.line_motion("aubo", "along_line", lay.photo_point, lay.direction,
                                   m.line_profile(0.0, max(brake_at, 0.0)), "tube", az_line)
             yield Signal(("line", k), (t_line, line))
@@ -521,6 +531,8 @@ def delta_script(m: CycleModel):
         yield TipInstalled(k, cur.copy())
         _, plan = yield Wait(("plan", k))
         yield SetScenario("interaction", "tube")
+        if m.overlaps:
+            yield Signal(("interaction", k))
         if in_motion and not (plan.mode == "photo" or m.strategy == "photo_motion"):
             # meeting in motion: fly to the intercept and follow the tube, one trajectory (the tube's law is known)
             _, (t_tube0, line) = yield Wait(("line", k))
