@@ -72,7 +72,7 @@ class RecorderPort:
             self.calls.append(("mark", name, tube))
 
 
-@pytest.mark.parametrize("strategy,delay", [("photo", 4.0), ("motion", 4.0)])
+@pytest.mark.parametrize("strategy,delay", [("photo", 4.0), ("motion", 4.0), ("pipeline", 2.0)])
 def test_des_and_cell_runner_execute_the_same_actions(strategy, delay, zones_dir):
     setup = ex.load_setup(cell=CELL, zones_dir=zones_dir, time_scale=K)
     # the DES without the cell's measured software latencies: the recorder has none
