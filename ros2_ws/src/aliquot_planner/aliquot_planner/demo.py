@@ -335,10 +335,11 @@ def run(argv: list[str] | None = None) -> int:
 
     cell = load_cell_config(cell_path)
     scaled = out / "cell_scaled.yaml"
-    scaled.write_text(yaml.safe_dump(ex.scaled_cell_raw(cell.raw, k), sort_keys=False))
+    profile = cfg.get("speed_profile") or None      # cell.yaml timing profile (None: its timing.profile)
+    scaled.write_text(yaml.safe_dump(ex.scaled_cell_raw(cell.raw, k, profile), sort_keys=False))
     tubes = write_tubes(out / "tubes.yaml", n, int(cfg.get("seed", 0)), cfg.get("max_aliquots"))
     seq_params = write_sequencer_params(out / "sequencer.yaml", cfg.get("sequencer") or {})
-    setup = ex.load_setup(cell_path, seq_params, zones, k, cell=cell)
+    setup = ex.load_setup(cell_path, seq_params, zones, k, cell=cell, profile=profile)
     tinfo = des.tubes_from_vision(tubes)
     des_table = ex.run_table(setup, tinfo, tuple(delays), tuple(strategies))
 
@@ -361,6 +362,7 @@ def run(argv: list[str] | None = None) -> int:
         log("drivers IDLE")
         a = cfg.get("aubo_driver", {})
         seq = c.ros("sequencer", str(seq_params), f"params_file:={seq_params}", f"cycles:={n}",
+                    f"speed_profile:={setup.profile}",
                     f"time_scale:={k}", f"results_file:={results_file}", f"cell_config:={cell_path}",
                     f"aubo_joint_speed_rad_s:={a.get('max_joint_speed_rad_s', 1.0)}",
                     f"aubo_joint_accel_rad_s2:={a.get('max_joint_accel_rad_s2', 3.0)}", name="sequencer")
