@@ -95,3 +95,15 @@ def test_a_fit_that_cannot_reach_the_baseline_says_so(tmp_path, capsys):
     assert main(["experiments", "--profile", "section6", "--tubes", "2", "--delays", "2", "4", "--zones",
                  str(tmp_path / "none"), "--fit"]) == 0
     assert "not possible with this profile" in capsys.readouterr().out
+
+
+def test_what_if_layout_flags(tmp_path, capsys):
+    none = str(tmp_path / "none")
+    assert main(["experiments", "--profile", "lab", "--tubes", "2", "--delays", "2", "--zones", none,
+                 "--segment-m", "0.85", "--spent-rack", "-0.05", "-0.45"]) == 0
+    out = capsys.readouterr().out
+    assert "red line 0.850 m" in out and "WHAT-IF" in out
+    with pytest.raises(SystemExit):
+        main(["experiments", "--tubes", "1", "--zones", none, "--segment-m", "-1"])
+    with pytest.raises(SystemExit):
+        main(["experiments", "--tubes", "1", "--zones", none, "--spent-rack", "nan", "0"])

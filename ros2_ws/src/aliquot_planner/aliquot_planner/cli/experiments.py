@@ -30,6 +30,10 @@ def register(sub) -> None:
                         "strategy needs to fetch the next tube while the delta doses")
     p.add_argument("--throughput", action="store_true",
                    help="also print tubes per hour of every strategy under both profiles (section6, lab) in one table")
+    p.add_argument("--segment-m", type=float, default=None,
+                   help="what-if: the red line's usable length [m] instead of the layout's (and its reach)")
+    p.add_argument("--spent-rack", type=float, nargs=2, default=None, metavar=("X", "Y"),
+                   help="what-if: the spent rack's x y [m] in `cell` instead of the layout's (its height kept)")
     p.add_argument("--fit", action="store_true",
                    help="fit the tube speed v1 on Table 2's baseline row (photo, 2 s and 4 s) and print the "
                         "prediction error of the other six cells")
@@ -48,6 +52,24 @@ def _finite(obj):
     return obj
 
 
+def _what_if(setup, args):
+    """The setup with the what-if layout changes of the command line (none: unchanged)."""
+    import numpy as np
+
+    if args.segment_m is not None:
+        if not (math.isfinite(args.segment_m) and args.segment_m > 0):
+            raise SystemExit(f"--segment-m must be > 0, got {args.segment_m}")
+        setup = dataclasses.replace(setup, segment_m=float(args.segment_m))
+    if args.spent_rack is not None:
+        x, y = (float(v) for v in args.spent_rack)
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise SystemExit("--spent-rack must be finite")
+        lay = setup.layout
+        setup = dataclasses.replace(setup, layout=dataclasses.replace(
+            lay, spent_rack=np.array([x, y, float(lay.spent_rack[2])])))
+    return setup
+
+
 def run(args) -> int:
     """Simulate every strategy at every delay and print ours beside the paper's."""
     from aliquot_planner.cell import cycle as cy
@@ -61,6 +83,7 @@ def run(args) -> int:
         raise SystemExit(f"aliquot experiments: {exc}") from None
     if args.dosing_scenario:
         setup = dataclasses.replace(setup, params=dataclasses.replace(setup.params, use_dosing_scenario=True))
+    setup = _what_if(setup, args)
     tubes = ex.tube_list(args.tubes, args.seed, args.tubes_file)
     strategies = tuple(args.strategies) if args.strategies else tuple(cy.STRATEGIES)
     for s in strategies:
@@ -71,6 +94,8 @@ def run(args) -> int:
         try:
             v1, fitted = ex.fit_baseline(setup, tubes)
             fit = {"tube_speed_mps": v1, "prediction_error_s": ex.prediction_errors(fitted)}
+            # the table below is then the fitted one
+            setup = dataclasses.replace(setup, timing=dataclasses.replace(setup.timing, tube_speed=v1))
         except ValueError as exc:      # e.g. section6: the intake alone outlasts Table 2's baseline
             fit = {"error": str(exc)}
     table = ex.run_table(setup, tubes, tuple(args.delays), strategies)
@@ -79,8 +104,8 @@ def run(args) -> int:
         setups = {}
         for prof in ("section6", "lab"):
             st = ex.load_setup(args.config, args.params, zones, args.time_scale, profile=prof)
-            setups[prof] = dataclasses.replace(st, params=dataclasses.replace(
-                st.params, use_dosing_scenario=setup.params.use_dosing_scenario))
+            setups[prof] = _what_if(dataclasses.replace(st, params=dataclasses.replace(
+                st.params, use_dosing_scenario=setup.params.use_dosing_scenario)), args)
         tp = ex.throughput(setups, tubes, tuple(args.delays), strategies)
     out = {"profile": setup.profile, "throughput_by_profile": tp,
            "use_dosing_scenario": setup.params.use_dosing_scenario, "cycle": "photograph -> the AUBO's release of the tube in the spent rack",
@@ -94,7 +119,8 @@ def run(args) -> int:
           f"(Table 2's measure), mean of {len(tubes)} tubes (seed {args.seed if not args.tubes_file else args.tubes_file}); "
           f"saving = against the photographing point at the same delay; tubes/h = 3600 / mean photo-to-photo "
           f"period. AUBO base O = {[round(x, 3) for x in setup.params.aubo_base_m]} m; red line "
-          f"{setup.segment_m:.3f} m" + (f"; time scale x{args.time_scale:g}" if args.time_scale != 1 else ""))
+          f"{setup.segment_m:.3f} m" + (f"; time scale x{args.time_scale:g}" if args.time_scale != 1 else "")
+          + ("; WHAT-IF layout (--segment-m / --spent-rack)" if args.segment_m or args.spent_rack else ""))
     print(ex.format_table(table))
     print("Meeting points (y [m] of the first tube): " + "; ".join(
         f"{s}@{d:g}s {row[d]['modes'][0]} y={row[d]['plan_y_m'][0]:.3f}" for s, row in table.items() for d in row))
