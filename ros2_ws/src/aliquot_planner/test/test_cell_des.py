@@ -240,3 +240,16 @@ def test_pipeline_meeting_uses_the_real_profiles():
         ts = np.linspace(track.t1 - 0.5 * (track.t1 - track.t0), track.t1, 20)
         tip, mouth = track.motion.point(ts - track.t0), line.motion.point(ts - line.t0)
         assert np.max(np.abs(tip[:, :2] - mouth[:, :2])) < 1e-9
+
+
+@pytest.mark.parametrize("strategy", list(cy.STRATEGIES))
+def test_a_motions_own_moving_flag_agrees_with_its_samples(strategy):
+    """Motion.moving (set by construction, so the runners need not sample) says what 7 samples say."""
+    from aliquot_planner.cell.trajectories import is_still
+
+    r = des.simulate(_dosing(LAB).model(strategy, 4.0, 3), ex.tube_list(3))
+    for iv in r.intervals:
+        m = iv.motion
+        assert m.moving is not None, iv.name
+        sampled = dataclasses.replace(m, moving=None)
+        assert is_still(m) == is_still(sampled), iv.name

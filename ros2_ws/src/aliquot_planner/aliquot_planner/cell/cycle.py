@@ -405,7 +405,7 @@ def intercept(tube: mo.Motion, t_tube0: float, p_from: np.ndarray, t_now: float,
         lo, hi = hi, hi + step
         if hi - t_now > horizon:
             raise RuntimeError("the delta cannot catch the tube within the horizon")
-    for _ in range(60):
+    for _ in range(40):        # 0.05 s / 2^40: far below any clock
         mid = 0.5 * (lo + hi)
         if gap(mid) >= 0:
             hi = mid
@@ -605,4 +605,4 @@ def _vertical_motion(name: str, pos: np.ndarray, sched: mo.VerticalSchedule) -> 
         out[..., 0], out[..., 1], out[..., 2] = xy[0], xy[1], z
         return out
 
-    return mo.Motion("delta", name, sched.duration, f, None, None)
+    return mo.Motion("delta", name, sched.duration, f, None, None, sched.duration > 0)

@@ -24,6 +24,7 @@ class Motion:
     _points: object = field(repr=False)          # t -> (..., 3)
     _turn: object = field(default=None, repr=False)  # t -> (...) grip turn [rad]
     carrying: str | None = None
+    moving: bool | None = None                   # known by construction (False: a dwell); None: look at it
 
     def point(self, t) -> np.ndarray:
         """Tool point(s) [m] at local time(s) t [s] (clamped to the motion)."""
@@ -88,7 +89,7 @@ def path_motion(robot: str, name: str, pts, v_max: float, a_max: float, carrying
         def az(t):
             s, _ = prof.at(t)
             return a0 + da * np.asarray(s) / prof.distance
-    return Motion(robot, name, prof.duration, f, az, carrying)
+    return Motion(robot, name, prof.duration, f, az, carrying, True)
 
 
 def _const(v: float | None):
@@ -105,7 +106,7 @@ def line_motion(robot: str, name: str, start, direction, prof: Profile, carrying
         s, _ = prof.at(t)
         return start + np.asarray(s)[..., None] * direction
 
-    return Motion(robot, name, prof.duration, f, _const(azimuth), carrying)
+    return Motion(robot, name, prof.duration, f, _const(azimuth), carrying, prof.distance > 0)
 
 
 def hold(robot: str, name: str, point, duration: float, carrying: str | None = None,
@@ -113,7 +114,7 @@ def hold(robot: str, name: str, point, duration: float, carrying: str | None = N
     """Standing still at point for duration [s] (dispensing, gripping, tip work)."""
     p = np.asarray(point, dtype=float)
     return Motion(robot, name, float(max(duration, 0.0)), lambda t: np.broadcast_to(p, np.shape(t) + (3,)).copy(),
-                  _const(azimuth), carrying)
+                  _const(azimuth), carrying, False)
 
 
 def turn_motion(name: str, point, angle: float, speed: float, azimuth: float,
@@ -127,7 +128,8 @@ def turn_motion(name: str, point, angle: float, speed: float, azimuth: float,
         t = np.asarray(t, dtype=float)
         return azimuth + np.interp(t, [0.0, t_q, 3 * t_q, dur], [0.0, angle, -angle, 0.0])
 
-    return Motion("aubo", name, dur, lambda t: np.broadcast_to(p, np.shape(t) + (3,)).copy(), turn, carrying)
+    return Motion("aubo", name, dur, lambda t: np.broadcast_to(p, np.shape(t) + (3,)).copy(), turn, carrying,
+                  angle > 0)
 
 
 def arc_points(a, b, centre_xy, n: int = 40) -> np.ndarray:
@@ -178,7 +180,7 @@ def track_motion(name: str, tube, t_offset: float, xy_offset, z_prof: Profile, z
         out[..., 2] = z
         return out
 
-    return Motion("delta", name, float(z_prof.duration), f, None, None)
+    return Motion("delta", name, float(z_prof.duration), f, None, None, True)
 
 
 class VerticalSchedule:
@@ -238,4 +240,6 @@ def chain(name: str, *parts: Motion) -> Motion:
                 out[sel] = m.turn(t[sel] - starts[i])
         return out
 
-    return Motion(robot, name, float(ends[-1]), f, tr, parts[-1].carrying)
+    known = [m.moving for m in parts if m.duration > 0]
+    moving = True if any(known) else (False if all(k is False for k in known) else None)
+    return Motion(robot, name, float(ends[-1]), f, tr, parts[-1].carrying, moving)

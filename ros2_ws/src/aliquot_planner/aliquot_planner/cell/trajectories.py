@@ -30,7 +30,10 @@ class DriverLimits:
 
 
 def is_still(motion) -> bool:
-    """True for a motion that does not move (a dwell: no trajectory is sent)."""
+    """True for a motion that does not move (a dwell: no trajectory is sent); known by construction for the
+    cycle's motions (Motion.moving), else looked at on 7 samples."""
+    if getattr(motion, "moving", None) is not None:
+        return not motion.moving
     t = np.linspace(0.0, motion.duration, 7)
     pts, tr = motion.point(t), motion.turn(t)
     return float(np.max(np.abs(pts - pts[0]))) < 1e-7 and float(np.max(np.abs(tr - tr[0]))) < 1e-9
