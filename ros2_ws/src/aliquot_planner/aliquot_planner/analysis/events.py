@@ -34,7 +34,7 @@ class Timeline:
     motion_names: dict[tuple[int, int], str] = field(default_factory=dict)         # command id → cycle step
 
 
-MOTION_DIAG = "aliquot/sequencer/motion"
+MOTION_DIAG = "/aliquot/sequencer: motion"
 
 
 def command_key(cmd: str | None) -> tuple[int, int] | None:

@@ -2,11 +2,14 @@
 time against the drivers (nodes.sequencer), so the simulation and the cell cannot drift apart.
 
 Each script is a generator that yields actions (Move, Wait, Signal, ...) and receives the runner's answer.
-Times are absolute seconds of the runner's clock. A cycle's time is the paper's measure (Section 6.1): from
-the photograph of tube k to the delta's arrival at the small-tube zone with its aliquots (end of segment V).
+Times are absolute seconds of the runner's clock. A cycle's time is the paper's measure of Table 2 (Section 7,
+"the execution time of the technological process"): from the photograph of tube k to the AUBO's release of
+tube k in the spent rack (mark CYCLE_END). The photo-to-photo period is the throughput.
 
-AUBO, per tube: new-tube rack → (slowly, tube limits a, v1) photography point → photograph and turn →
-interaction point (stop) or along the red line (in motion) → hold while the delta aspirates → spent rack.
+AUBO, per tube: new-tube rack → photography point → photograph and turn → interaction point (stop) or along
+the red line (in motion) → hold while the delta aspirates → spent rack. Every move with a tube in the gripper
+(filled, or spent and still wet) runs under the tube limits a, v1 (Section 6.2) with the tube upright (Eq. 17);
+the empty gripper under the free limits.
 Delta, per tube: fresh tip (released `delay_s` after the photograph, the experiments' delay t0) → meeting
 point at the approach height → fast descent below the surface → slow descent with the level → withdrawal →
 small-tube zone (dispense) → used-tip drop → new-tip site.
@@ -15,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -32,19 +35,33 @@ STRATEGIES: dict[str, tuple[str, bool]] = {
     "stop": ("stop", False),            # interaction at the calculated point
     "photo_motion": ("photo", True),    # at the photographing point, liquid intake in motion
     "motion": ("motion", True),         # at the calculated point, liquid intake in motion
+    "pipeline": ("motion", True),       # beyond the paper: as motion, the AUBO fetching the next tube while
+                                        # the delta doses, the meeting planned from real release and profiles
 }
+#: The paper's four (Table 2).
+PAPER_STRATEGIES = ("photo", "stop", "photo_motion", "motion")
+#: Strategies in which the AUBO fetches the next tube while the delta doses (only under the `dosing`
+#: scenario, whose zones keep the two robots apart; otherwise the AUBO waits for the delta as in the paper).
+OVERLAP = frozenset({"pipeline"})
+#: The cycle's bounds (Table 2): the photograph of tube k (TubeInfo.t_photo) to this mark of tube k.
+CYCLE_END = "aubo_released"
+
 STRATEGY_TITLES = {
     "photo": "Interaction at the photographing point",
     "stop": "Interaction at the calculated point",
     "photo_motion": "Interaction at the photographing point, liquid intake in motion",
     "motion": "Interaction at the calculated point, liquid intake in motion",
+    "pipeline": "Beyond the paper: next tube fetched while the delta doses, meeting in motion from real profiles",
 }
 
 
 # ----------------------------------------------------------------------------------------------- actions
+# Each action names its `kind`: the method of a cell.runner.Runner that executes it.
 @dataclass
 class Move:
     """Run a motion; answered with the time it ended."""
+
+    kind: ClassVar[str] = "move"
 
     motion: mo.Motion
     tube: int | None = None
@@ -54,6 +71,8 @@ class Move:
 class Wait:
     """Wait for a signal; answered with (time signalled, value)."""
 
+    kind: ClassVar[str] = "wait"
+
     key: tuple
 
 
@@ -61,12 +80,16 @@ class Wait:
 class Poll:
     """A signal's (time, value) if it is already set, else None; answered at once (never waits)."""
 
+    kind: ClassVar[str] = "poll"
+
     key: tuple
 
 
 @dataclass
 class Signal:
     """Set a signal (other script's Wait returns); answered at once."""
+
+    kind: ClassVar[str] = "signal"
 
     key: tuple
     value: Any = None
@@ -76,6 +99,8 @@ class Signal:
 class Until:
     """Wait until an absolute time; answered with the time."""
 
+    kind: ClassVar[str] = "until"
+
     t: float
 
 
@@ -83,10 +108,14 @@ class Until:
 class Now:
     """Answered with the current time."""
 
+    kind: ClassVar[str] = "now"
+
 
 @dataclass
 class SetScenario:
     """Switch the active zone scenario (and what the AUBO carries) once both robots are inside its limits."""
+
+    kind: ClassVar[str] = "set_scenario"
 
     scenario: str
     carrying: str | None
@@ -96,6 +125,8 @@ class SetScenario:
 class SetCarrying:
     """What the AUBO carries changed (the scenario stays); drives the orientation limit (Eq. 16/17)."""
 
+    kind: ClassVar[str] = "set_carrying"
+
     carrying: str | None
 
 
@@ -103,12 +134,16 @@ class SetCarrying:
 class Photograph:
     """Wait for the vision result of the tube at the photography point; answered with a TubeInfo."""
 
+    kind: ClassVar[str] = "photograph"
+
     tube: int
 
 
 @dataclass
 class GetPlan:
     """The coordinator's interaction plan for a tube; answered with a PlanInfo."""
+
+    kind: ClassVar[str] = "get_plan"
 
     tube: int
     info: TubeInfo
@@ -118,6 +153,8 @@ class GetPlan:
 class TipInstalled:
     """The delta has a fresh tip at position (published as events/tip_installed)."""
 
+    kind: ClassVar[str] = "tip_installed"
+
     tube: int
     position: np.ndarray
 
@@ -126,6 +163,8 @@ class TipInstalled:
 class Mark:
     """A named instant of the timeline (cycle bookkeeping)."""
 
+    kind: ClassVar[str] = "mark"
+
     name: str
     tube: int
 
@@ -133,6 +172,8 @@ class Mark:
 @dataclass
 class GoTo:
     """Bring a robot to the start of its script by the runner's own means (not part of the cycle)."""
+
+    kind: ClassVar[str] = "goto"
 
     robot: str
     point: np.ndarray
@@ -189,6 +230,11 @@ class CycleModel:
             raise ValueError(f"delay_s must be >= 0, got {self.delay_s}")
         if self.cycles < 1:
             raise ValueError("cycles must be >= 1")
+
+    @property
+    def overlaps(self) -> bool:
+        """The AUBO fetches the next tube while the delta doses (an OVERLAP strategy under the dosing scenario)."""
+        return self.strategy in OVERLAP and self.params.use_dosing_scenario
 
     # --- geometry
     @property
@@ -281,8 +327,11 @@ class CycleModel:
                               carrying, az)
 
     def aubo_vertical(self, name: str, a, b, carrying: str | None, az: float) -> mo.Motion:
-        """Into or out of a rack at the rack speed."""
-        p = self.params
+        """Into or out of a rack at the rack speed; with a tube in the gripper also within the tube limits."""
+        p, tm = self.params, self.timing
+        if carrying == "tube":
+            return mo.path_motion("aubo", name, [a, b], min(p.aubo_rack_speed_mps, tm.tube_speed),
+                                  min(p.aubo_free_accel_mps2, tm.tube_accel), carrying, (az, az))
         return mo.path_motion("aubo", name, [a, b], p.aubo_rack_speed_mps, p.aubo_free_accel_mps2, carrying,
                               (az, az))
 
@@ -311,12 +360,30 @@ class CycleModel:
         return solver.Problem(t0=delay_s, t1=self.t1, v0=tm.v_free, v1=tm.tube_speed, a=tm.tube_accel, x0=x0,
                               y0=y0, y1=line.y1, segment_m=self.segment, dwell_s=dwell, next_xy=(nx, ny))
 
-    def plan(self, info: TubeInfo) -> PlanInfo:
-        """The coordinator's decision for this strategy and delay (Section 6.2), absolute times."""
+    def plan(self, info: TubeInfo, release_at: float | None = None) -> PlanInfo:
+        """The coordinator's decision for this strategy and delay (Section 6.2), absolute times. release_at
+        [s, absolute]: when the delta can be released at the earliest (busy with the previous tube), else the
+        experiment's delay alone."""
         mode = STRATEGIES[self.strategy][0]
-        sol = solver.solve(self.problem(self.delay_s, info), mode)
+        delay = self.delay_s if release_at is None else max(self.delay_s, release_at - info.t_photo)
+        sol = solver.solve(self.problem(delay, info), mode)
         return PlanInfo(mode, info.t_photo + sol.t_meet_s, np.asarray(self.line.to_cell(0.0, sol.y_m)),
                         sol.delay_s)
+
+    def release_time(self, plan: PlanInfo) -> float:
+        """The delta's release [s, absolute] a plan assumed: Eq. 31 inverted, t_meet - |P_meet - P_release| / v0."""
+        d = float(np.linalg.norm(np.asarray(plan.point)[:2] - self.layout.new_tips[:2]))
+        return plan.t_meet - d / self.timing.v_free
+
+    def meeting_time(self, t_line: float, t_release: float) -> float:
+        """When the delta, released at new tips at t_release [s] and flying with its real profile (ramps), meets
+        the tube that starts along the red line at t_line [s] and accelerates to v1 (no braking before the
+        meeting): Eqs. 31 and 36 with both robots' true velocity profiles."""
+        line = mo.line_motion("aubo", "along_line", self.layout.photo_point, self.layout.direction,
+                              self.line_profile(0.0, None), "tube")
+        t, _ = intercept(line, t_line, self.layout.new_tips, t_release, self.timing.v_free,
+                         float(self.layout.delta_approach_z), a=self.params.delta_fast_accel_mps2)
+        return t
 
 
 def intercept(tube: mo.Motion, t_tube0: float, p_from: np.ndarray, t_now: float, v: float, z: float,
@@ -338,7 +405,7 @@ def intercept(tube: mo.Motion, t_tube0: float, p_from: np.ndarray, t_now: float,
         lo, hi = hi, hi + step
         if hi - t_now > horizon:
             raise RuntimeError("the delta cannot catch the tube within the horizon")
-    for _ in range(60):
+    for _ in range(40):        # 0.05 s / 2^40: far below any clock
         mid = 0.5 * (lo + hi)
         if gap(mid) >= 0:
             hi = mid
@@ -363,7 +430,7 @@ def aubo_script(m: CycleModel):
     yield GoTo("aubo", cur, az_spent)
     for k in range(m.cycles):
         above_new = m.above(lay.new_rack)
-        if k > 0 and p.aubo_return_waits_for_delta:
+        if k > 0 and p.aubo_return_waits_for_delta and not m.overlaps:
             yield Wait(("delta_at_new_tips", k - 1))   # the delta's rods hang over the AUBO's way while it doses
         yield Move(m.aubo_route("to_new_rack", cur, above_new, (az_spent, az_new), carrying=None, slow=False), k)
         yield Move(m.aubo_vertical("into_new_rack", above_new, lay.new_rack, None, az_new), k)
@@ -413,6 +480,19 @@ def aubo_script(m: CycleModel):
             yield Signal(("line", k), (t0, line))
             yield Move(line, k)
             here = line.end
+        elif m.strategy in OVERLAP:
+            if lead:
+                yield Move(mo.chain("photo_turn", *lead), k)
+            if m.overlaps:      # the red line is the interaction zone's: not entered while the delta doses
+                yield Wait(("interaction", k))
+            t_line = yield Now()
+            # the meeting from the delta's release and both robots' real velocity profiles, at the real start
+            brake_at = (m.meeting_time(t_line, m.release_time(plan)) - t_line) + m.intake_s(info.levels_m)
+            line = mo.line_motion("aubo", "along_line", lay.photo_point, lay.direction,
+                                  m.line_profile(0.0, max(brake_at, 0.0)), "tube", az_line)
+            yield Signal(("line", k), (t_line, line))
+            yield Move(line, k)
+            here = line.end
         else:
             brake_at = (plan.t_meet - t_line) + m.intake_s(info.levels_m)
             line = mo.line_motion("aubo", "along_line", lay.photo_point, lay.direction,
@@ -425,10 +505,11 @@ def aubo_script(m: CycleModel):
             yield Wait(("delta_off_line", k))      # leaving together brings the tool to the tube's mouth
         above_spent = m.above(lay.spent_rack)
         yield Move(m.aubo_route("to_spent_rack", here, above_spent, (az_line, az_spent), carrying="tube",
-                                slow=False), k)
+                                slow=True), k)
         yield Signal(("aubo_left", k))
         yield Move(m.aubo_vertical("into_spent_rack", above_spent, lay.spent_rack, "tube", az_spent), k)
         yield Move(mo.hold("aubo", "release", lay.spent_rack, p.aubo_release_s, None, az_spent), k)
+        yield Mark(CYCLE_END, k)
         yield SetCarrying(None)
         yield Move(m.aubo_vertical("out_of_spent_rack", lay.spent_rack, above_spent, None, az_spent), k)
         yield Mark("aubo_cycle_end", k)
@@ -452,6 +533,8 @@ def delta_script(m: CycleModel):
         yield TipInstalled(k, cur.copy())
         _, plan = yield Wait(("plan", k))
         yield SetScenario("interaction", "tube")
+        if m.overlaps:
+            yield Signal(("interaction", k))
         if in_motion and not (plan.mode == "photo" or m.strategy == "photo_motion"):
             # meeting in motion: fly to the intercept and follow the tube, one trajectory (the tube's law is known)
             _, (t_tube0, line) = yield Wait(("line", k))
@@ -491,17 +574,22 @@ def delta_script(m: CycleModel):
                 yield Move(last, k)
         t_w = yield Now()
         yield Signal(("withdrawn", k), t_w)
+        cur = last.end
+        rest = [m.delta_fly("to_small_tubes", cur, lay.small_tubes), mo.hold("delta", "dispense", lay.small_tubes,
+                                                                              m.dispense_s(info)),
+                m.delta_fly("to_used_tips", lay.small_tubes, lay.used_tips),
+                mo.hold("delta", "drop_tip", lay.used_tips, m.tip_drop_s()),
+                m.delta_fly("to_new_tips", lay.used_tips, lay.new_tips)]
+        # the earliest release with the next tip (what the coordinator's predictor estimates in the cell)
+        yield Signal(("delta_free", k), t_w + sum(x.duration for x in rest) + m.tip_pick_s())
         if p.dosing_waits_for_aubo:
             yield Wait(("aubo_left", k))
         yield SetScenario(dosing, "tube")
-        cur = last.end
-        yield Move(m.delta_fly("to_small_tubes", cur, lay.small_tubes), k)
+        yield Move(rest[0], k)
         yield Signal(("delta_off_line", k))
         yield Mark("delta_at_dosing", k)
-        yield Move(mo.hold("delta", "dispense", lay.small_tubes, m.dispense_s(info)), k)
-        yield Move(m.delta_fly("to_used_tips", lay.small_tubes, lay.used_tips), k)
-        yield Move(mo.hold("delta", "drop_tip", lay.used_tips, m.tip_drop_s()), k)
-        yield Move(m.delta_fly("to_new_tips", lay.used_tips, lay.new_tips), k)
+        for mv in rest[1:]:
+            yield Move(mv, k)
         yield Signal(("delta_at_new_tips", k))
         cur = lay.new_tips.copy()
     if p.delta_return_home:
@@ -520,4 +608,4 @@ def _vertical_motion(name: str, pos: np.ndarray, sched: mo.VerticalSchedule) -> 
         out[..., 0], out[..., 1], out[..., 2] = xy[0], xy[1], z
         return out
 
-    return mo.Motion("delta", name, sched.duration, f, None, None)
+    return mo.Motion("delta", name, sched.duration, f, None, None, sched.duration > 0)

@@ -33,7 +33,9 @@ def _report(args: argparse.Namespace) -> int:
           f"{'complete' if rep['complete'] else 'UNFINISHED'} bag")
     for label, s in rep["summary"].items():
         mean = "-" if s["mean_cycle_s"] is None else f"{s['mean_cycle_s']:.2f} s"
-        print(f"  {label}: {s['closed_cycles']} closed cycles, mean cycle {mean}, faults {s['faults']}")
+        tph = "-" if s["tubes_per_hour"] is None else f"{s['tubes_per_hour']:.1f}"
+        print(f"  {label}: {s['cycles']} cycles, mean cycle (photo -> release) {mean}, {s['closed_cycles']} "
+              f"closed periods, {tph} tubes/h, faults {s['faults']}")
     g = rep["least_gap"]
     least = "-" if g["min_gap_m"] is None else f"{g['min_gap_m'] * 1e3:.1f} mm"
     at = g["min_at"] or {}

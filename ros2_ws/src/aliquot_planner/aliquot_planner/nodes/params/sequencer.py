@@ -3,15 +3,17 @@
 Only the node's own parameters: the cycle model's keys in the same config/sequencer.yaml (speeds, grip
 geometry, waits; aliquot_planner.cell.params.CycleParams) are read from params_file at each start.
 """
+from aliquot_planner.cell.cycle import STRATEGIES as _CYCLE_STRATEGIES
 from aliquot_planner.paramschema import Param, Schema
 
-STRATEGIES = ("photo", "stop", "photo_motion", "motion")
+#: Table 2's four and the faster ones (the cycle model's own list).
+STRATEGIES = tuple(_CYCLE_STRATEGIES)
 
 SCHEMA = Schema("sequencer", (
     Param("cell_config", "", "cell.yaml path ('' = the checkout's config/cell.yaml)"),
     Param("zones_dir", "build/zones", "zones artifact: scenario switches are checked against it"),
     Param("params_file", "", "the cycle model's file ('' = config/sequencer.yaml), read at each start"),
-    Param("strategy", "photo", "Table 2's strategy of the next run", choices=STRATEGIES, live=True),
+    Param("strategy", "photo", "the strategy of the next run (Table 2's four, or pipeline)", choices=STRATEGIES, live=True),
     Param("delay_s", 0.0, "the experiments' delta delay t0: tip released this long after the photograph", "s",
           0.0, 600.0, live=True),
     Param("cycles", 1, "tubes per start", "", 1, 100000, live=True),
@@ -32,6 +34,8 @@ SCHEMA = Schema("sequencer", (
     Param("aubo_max_points", 64, "the AUBO driver's max_points", "", 2, 10000, live=True),
     Param("goto_speed_rad_s", 0.4, "joint speed of the moves to the scripts' start poses", "rad/s", 0.01, 3.0,
           live=True),
+    Param("speed_profile", "", "cell.yaml timing profile of the run: section6 | lab ('' = cell.yaml's timing.profile)",
+          choices=("", "section6", "lab"), live=True),
     Param("results_file", "", "JSON of each run's marks and cycle times ('' = none)", live=True),
     Param("tube_prefix", "", "only photographs whose tube_id starts with this are used", live=True),
 ), summary="Runs the cycle of Figure 2: trajectories and scenario out, statuses, photographs and plans in. "
