@@ -17,7 +17,7 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={package_name: ['data/*']},
+    package_data={package_name: ['data/*', 'panel/static/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -38,7 +38,9 @@ setup(
             'sequencer = aliquot_planner.nodes.sequencer:main',
             'sim_vision = aliquot_planner.nodes.sim_vision:main',
             'recorder = aliquot_planner.nodes.recorder:main',
-            'contact_monitor = aliquot_planner.nodes.contact_monitor:main'
+            'contact_monitor = aliquot_planner.nodes.contact_monitor:main',
+            'operator_panel = aliquot_planner.nodes.operator_panel:main',
+            'robot_markers = aliquot_planner.nodes.robot_markers:main',
         ],
     },
 )

@@ -25,6 +25,8 @@ DELTA_CARTESIAN_TARGET = "delta/cartesian_target"
 
 # Planner
 ZONES_MARKERS = "zones/markers"
+# Both robots' links and payload from the measured joints (robot_markers), beside the zones
+ROBOT_MARKERS = "robots/markers"
 
 # Contact monitor
 CONTACTS = "monitor/contacts"
@@ -84,5 +86,6 @@ TOPIC_TYPES = {
     AUBO_TRAJECTORY: "trajectory_msgs/msg/JointTrajectory",
     DELTA_CARTESIAN_TARGET: "geometry_msgs/msg/PointStamped",
     ZONES_MARKERS: "visualization_msgs/msg/MarkerArray",
+    ROBOT_MARKERS: "visualization_msgs/msg/MarkerArray",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }

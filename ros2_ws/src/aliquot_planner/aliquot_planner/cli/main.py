@@ -12,6 +12,7 @@ SUBCOMMANDS = (
     ("dynamics", "aliquot_planner.cli.dynamics"),
     ("bag", "aliquot_planner.cli.bag"),
     ("experiments", "aliquot_planner.cli.experiments"),
+    ("cell", "aliquot_planner.cli.cell"),
 )
 
 

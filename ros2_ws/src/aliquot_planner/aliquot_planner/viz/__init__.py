@@ -1,0 +1,1 @@
+"""The cell as pictures: link spherocylinders and zones from measured joints, pure numpy."""
