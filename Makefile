@@ -28,8 +28,12 @@ lint: $(STAMP)
 zones: $(STAMP)
 	$(ENV) aliquot zones build --config config/cell.yaml --out build/zones --if-stale
 
+# The operator panel's browser test needs Debian's chromium and chromium-driver; without them it is skipped, said here.
+NO_BROWSER = command -v chromium >/dev/null && command -v chromedriver >/dev/null || echo "make test: no chromium/chromedriver on PATH: the operator panel's BROWSER TEST IS SKIPPED (apt-get install chromium chromium-driver)"
+
 test: lint zones
-	$(ENV) python -m pytest $(PYTEST_ARGS)
+	@$(NO_BROWSER)
+	rc=0; $(ENV) python -m pytest $(PYTEST_ARGS) || rc=$$?; $(NO_BROWSER); exit $$rc
 
 demo: zones
 	$(ENV) python -m aliquot_planner.demo
