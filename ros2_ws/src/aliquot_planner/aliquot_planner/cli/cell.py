@@ -178,14 +178,16 @@ def run(args) -> int:
 
             state = CellState()
             subscribe_state(cli.node, state)
-            cli.listen(args.timeout, done=lambda: state.scenario is not None)
+            cli.listen(args.timeout, done=lambda: all(state.robot(r) is not None for r in names.ROBOTS))
+            cli.listen(0.5, done=lambda: state.scenario is not None)
             snap = state.snapshot()
             sc = snap["scenario"]
-            _print(args, {"scenario": sc, "drivers": {r: (snap["robots"][r] or {}).get("scenario")
-                                                      for r in names.ROBOTS}},
-                   "scenario: none published" if sc is None else
-                   f"scenario: {sc['scenario']} (carrying {sc['aubo_carrying'] or 'none'}; {sc['reason']})")
-            return 0 if sc is not None else 1
+            drivers = {r: (snap["robots"][r] or {}).get("scenario") for r in names.ROBOTS}
+            text = ("scenario: none published" if sc is None else
+                    f"scenario: {sc['scenario']} (carrying {sc['aubo_carrying'] or 'nothing'}; {sc['reason']})")
+            text += "\ndrivers: " + ", ".join(f"{r} {drivers[r] or 'none'}" for r in names.ROBOTS)
+            _print(args, {"scenario": sc, "drivers": drivers}, text)
+            return 0 if sc is not None or any(drivers.values()) else 1
         if args.action == "scenario":
             carrying = None if args.carrying == "none" else args.carrying
             out = cmd.scenario(args.scenario, carrying, reason=f"aliquot cell scenario (pid {os.getpid()})")

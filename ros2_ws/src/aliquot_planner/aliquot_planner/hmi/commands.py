@@ -169,8 +169,9 @@ class CellCommands:
         ok, msg = self._call(Trigger, f"sequencer/{leaf}", Trigger.Request())
         return Outcome(ok, msg, {"sequencer": (ok, msg)})
 
-    def stop(self, robots: Sequence[str] | None = None, sequencer_wait_s: float = 0.5) -> Outcome:
-        """Stop the sequencer's run (if a sequencer answers) and every robot; ok when every driver stopped."""
+    def stop(self, robots: Sequence[str] | None = None, sequencer_wait_s: float | None = None) -> Outcome:
+        """Stop every robot, then the sequencer's run (if a sequencer is found within sequencer_wait_s, default
+        the service timeout); ok when every driver stopped."""
         from std_srvs.srv import Trigger
 
         robots = check_robots(robots)
@@ -191,9 +192,12 @@ class CellCommands:
             else:
                 f.cancel()
                 targets[r] = (False, f"no answer within {self.timeout_s:g} s")
-        seq_ok, seq_msg = self._call(Trigger, names.SEQUENCER_STOP, Trigger.Request(), timeout_s=sequencer_wait_s)
         out = _combine({r: targets[r] for r in robots}, "stop")
-        out.targets["sequencer"] = (seq_ok, seq_msg if seq_ok else f"(no sequencer) {seq_msg}")
+        seq = self._client(Trigger, names.SEQUENCER_STOP)
+        if self._wait(seq.service_is_ready, self.timeout_s if sequencer_wait_s is None else sequencer_wait_s):
+            out.targets["sequencer"] = self._call(Trigger, names.SEQUENCER_STOP, Trigger.Request())
+        else:  # informational: the robots are what must stop
+            out.targets["sequencer"] = (True, "no sequencer running")
         return out
 
     def scenario(self, scenario: str, carrying: str | None = None, reason: str = "operator",
@@ -231,7 +235,8 @@ class CellCommands:
         for r in robots:
             rej = refused(r)
             if adopted(r):
-                targets[r] = (True, f"in scenario {scenario}" + (f", carrying {carrying}" if r == "aubo" else ""))
+                targets[r] = (True, f"in scenario {scenario}" + (f", carrying {carrying or 'nothing'}"
+                                                                  if r == "aubo" else ""))
             elif rej is not None:
                 targets[r] = (False, f"refused: {rej.reason}")
             else:

@@ -1,0 +1,133 @@
+"""Helpers for the HMI tools' graph tests: the simulated cell's drivers (sim backends) and the sequencer as
+processes, a probe node that watches both statuses and sends slow motions, and `aliquot cell` run as a
+subprocess. Real nodes over real DDS; only the arms are simulated."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from aliquot_msgs_py import names, payloads, qos
+from aliquot_msgs_py.testing import Processes, executable, ros_env, wait_for
+from aliquot_planner.config import repo_root
+
+ROOT = repo_root()
+DELTA_JOINTS = ("theta1", "theta2", "theta3")
+
+
+def start_sim_drivers(procs: Processes, logdir: Path, zones_dir: Path, *, delta=(), aubo=()) -> dict:
+    """Both drivers on their sim backends, configured and activated at start (still disabled)."""
+    common = ["--ros-args", "-r", "__ns:=/aliquot"]
+    return {
+        "delta": procs.start(["delta_driver", *common, "--params-file", str(ROOT / "config" / "delta_driver.yaml"),
+                              "-p", "backend:=sim", "-p", "autostart:=true", "-p", f"zones_dir:={zones_dir}",
+                              *[x for o in delta for x in ("-p", o)]], env=ros_env(), log=logdir / "delta_driver.log"),
+        "aubo": procs.start(["aubo_driver", *common, "--params-file", str(ROOT / "config" / "aubo_driver.yaml"),
+                             "-p", "backend:=sim", "-p", "autostart:=true", "-p", f"zones_dir:={zones_dir}",
+                             "-p", "status_period_s:=0.1", *[x for o in aubo for x in ("-p", o)]],
+                            env=ros_env(), log=logdir / "aubo_driver.log"),
+    }
+
+
+def demo_cell_config(out: Path) -> Path:
+    """cell.yaml with the demo's layout (config/demo.yaml layout_override), the layout a sequencer run can
+    plan on (see config/demo.yaml)."""
+    from aliquot_planner.demo import load_demo_config, run_config
+
+    return run_config(ROOT / "config" / "cell.yaml", load_demo_config(None).get("layout_override"), out)
+
+
+def start_sequencer(procs: Processes, logdir: Path, zones_dir: Path, cell_cfg: Path, *overrides: str):
+    """The sequencer node with config/sequencer.yaml, the given cell.yaml and overrides ('key:=value')."""
+    argv = ["sequencer", "--ros-args", "-r", "__ns:=/aliquot", "--params-file",
+            str(ROOT / "config" / "sequencer.yaml"), "-p", f"zones_dir:={zones_dir}", "-p", f"cell_config:={cell_cfg}"]
+    for o in overrides:
+        argv += ["-p", o]
+    return procs.start(argv, env=ros_env(), log=logdir / "sequencer.log")
+
+
+def run_cli(*args: str, timeout_s: float = 90.0) -> tuple[int, dict | None, str]:
+    """`aliquot cell ARGS --json` as a subprocess: (exit code, the JSON it printed or None, stdout + stderr)."""
+    p = subprocess.run([executable("aliquot"), "cell", *args, "--json"], env=ros_env(), capture_output=True,
+                       text=True, timeout=timeout_s)
+    out = p.stdout.strip()
+    try:
+        data = json.loads(out.splitlines()[-1]) if out else None
+    except json.JSONDecodeError:
+        data = None
+    return p.returncode, data, p.stdout + p.stderr
+
+
+class Probe:
+    """A test node: both drivers' statuses (with the wall time each change arrived) and slow motions."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from std_msgs.msg import String
+        from trajectory_msgs.msg import JointTrajectory
+
+        self.rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node("hmi_probe", namespace=names.NAMESPACE, context=self.ctx)
+        self.status: dict[str, payloads.RobotStatus] = {}
+        self.changes: list[tuple[float, str, str, str]] = []  # (wall time, robot, state, last_result)
+        for r in names.ROBOTS:
+            self.node.create_subscription(String, names.robot_topic(r, "status"),
+                                          lambda m, r=r: self._on_status(r, m), qos.LATCHED_QOS)
+        self.traj = {r: self.node.create_publisher(JointTrajectory, names.robot_topic(r, "joint_trajectory"),
+                                                   qos.STATE_QOS) for r in names.ROBOTS}
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+
+    def _on_status(self, robot: str, msg) -> None:
+        st = payloads.RobotStatus.from_msg(msg)
+        prev = self.status.get(robot)
+        if prev is None or (prev.state, prev.last_result, prev.last_command) != (st.state, st.last_result,
+                                                                                st.last_command):
+            self.changes.append((time.time(), robot, st.state, st.last_result))
+        self.status[robot] = st
+
+    def spin(self, t: float = 0.02) -> None:
+        self.ex.spin_once(timeout_sec=t)
+
+    def until(self, pred, timeout_s: float = 20.0) -> bool:
+        return wait_for(pred, timeout_s, spin=self.spin)
+
+    def state(self, robot: str) -> str | None:
+        st = self.status.get(robot)
+        return st.state if st else None
+
+    def move(self, robot: str, dq: np.ndarray, duration_s: float, n: int = 10) -> str:
+        """A straight joint move by dq [rad] from the measured joints over duration_s; returns its id."""
+        from builtin_interfaces.msg import Duration
+        from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+        st = self.status[robot]
+        q0 = np.asarray(st.joint_positions_rad, dtype=float)
+        m = JointTrajectory()
+        m.header.stamp = self.node.get_clock().now().to_msg()
+        m.joint_names = list(st.joint_names)
+        for k in range(1, n + 1):
+            f = k / n
+            pt = JointTrajectoryPoint()
+            pt.positions = [float(x) for x in q0 + f * np.asarray(dq, dtype=float)]
+            t = f * duration_s
+            pt.time_from_start = Duration(sec=int(math.floor(t)), nanosec=int((t - math.floor(t)) * 1e9))
+            m.points.append(pt)
+        self.traj[robot].publish(m)
+        return payloads.command_id(m.header.stamp)
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+#: Slow moves that stay inside the `interaction` zones from the sim drivers' power-on poses [rad].
+SLOW_MOVE = {"delta": np.array([0.08, 0.08, 0.08]), "aubo": np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0])}

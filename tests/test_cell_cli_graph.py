@@ -1,0 +1,109 @@
+"""`aliquot cell ... --json` against the real nodes over Fast DDS: both drivers (sim backends) and the
+sequencer as processes, the CLI as a subprocess, a probe node checking what the CLI reports and does.
+
+status shows both drivers; enable arms them; scenario is adopted by both drivers (and shown); start, pause,
+resume reach the sequencer; stop stops both robots mid-motion and the sequencer's run; disable disarms;
+claim says plainly that these drivers offer no single point of control yet; bad arguments exit 2."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aliquot_msgs_py.testing import Processes
+from aliquot_planner.hmi.testing import (
+    SLOW_MOVE,
+    Probe,
+    demo_cell_config,
+    run_cli,
+    start_sequencer,
+    start_sim_drivers,
+)
+
+pytestmark = pytest.mark.ros
+ROBOTS = ("delta", "aubo")
+
+
+def _show(probe):
+    return {r: (s.state, s.fault, s.last_result, s.last_reason) for r, s in probe.status.items()}
+
+
+def _seq_state(timeout_s=15.0):
+    """The sequencer state `aliquot cell status` reports (waits for its 1 Hz diagnostics)."""
+    rc, snap, text = run_cli("status", "--wait", "5")
+    assert snap is not None, text
+    return (snap["sequencer"] or {}).get("state"), snap
+
+
+def test_the_cli_drives_the_running_cell(tmp_path, zones_dir):
+    cell_cfg = demo_cell_config(tmp_path)
+    with Processes() as procs:
+        start_sim_drivers(procs, tmp_path, zones_dir)
+        # a long photograph timeout: with no camera the run stays RUNNING at the photography point
+        start_sequencer(procs, tmp_path, zones_dir, cell_cfg, "event_timeout_s:=300.0")
+        probe = Probe()
+        try:
+            logs = lambda: "\n".join(f.read_text()[-2000:] for f in tmp_path.glob("*.log"))  # noqa: E731
+            assert probe.until(lambda: all(probe.state(r) == "DISABLED" for r in ROBOTS), 40), logs()
+            rc, snap, text = run_cli("status")
+            assert rc == 0, text
+            assert {r: snap["robots"][r]["state"] for r in ROBOTS} == {"delta": "DISABLED", "aubo": "DISABLED"}
+            assert snap["robots"]["aubo"]["joints"]["shoulder_joint"] == pytest.approx(
+                probe.status["aubo"].joint_positions_rad[0], abs=1e-6)
+
+            rc, out, text = run_cli("enable")
+            assert rc == 0 and out["ok"], text
+            assert set(out["targets"]) == set(ROBOTS)
+            assert probe.until(lambda: all(probe.status[r].enabled for r in ROBOTS), 10)
+
+            rc, out, text = run_cli("scenario", "interaction")
+            assert rc == 0 and out["ok"], text
+            assert probe.until(lambda: all(probe.status[r].scenario == "interaction" for r in ROBOTS), 5)
+            rc, out, text = run_cli("scenario")
+            assert rc == 0 and out["drivers"] == {"delta": "interaction", "aubo": "interaction"}, text
+
+            # stop: both robots mid-motion come to rest, short of their goals
+            q0 = {r: np.array(probe.status[r].joint_positions_rad) for r in ROBOTS}
+            for r in ROBOTS:
+                probe.move(r, SLOW_MOVE[r], 60.0)  # slow: a loaded machine takes seconds to start the CLI
+            assert probe.until(lambda: all(probe.state(r) == "MOVING" for r in ROBOTS), 10), _show(probe)
+            rc, out, text = run_cli("stop")
+            assert rc == 0 and out["ok"], text
+            assert out["targets"]["sequencer"]["ok"]
+            assert probe.until(lambda: all(probe.state(r) == "IDLE" and probe.status[r].last_result == "stopped"
+                                           for r in ROBOTS), 10), _show(probe)
+            for r in ROBOTS:
+                moved = np.abs(np.array(probe.status[r].joint_positions_rad) - q0[r]).max()
+                assert moved < 0.95 * np.abs(SLOW_MOVE[r]).max(), (r, moved)
+
+            # the sequencer: start, pause, resume, stop
+            rc, out, text = run_cli("start")
+            assert rc == 0 and out["ok"] and "started" in out["message"], text
+            state, _ = _seq_state()
+            assert state == "RUNNING", text
+            rc, out, text = run_cli("pause")
+            assert rc == 0 and out["ok"], text
+            assert _seq_state()[0] == "PAUSED"
+            rc, out, text = run_cli("pause")  # not running any more: refused, with the reason
+            assert rc == 1 and not out["ok"] and "not running" in out["message"], text
+            rc, out, text = run_cli("resume")
+            assert rc == 0 and out["ok"], text
+            assert _seq_state()[0] == "RUNNING"
+            rc, out, text = run_cli("stop")
+            assert rc == 0 and out["ok"] and out["targets"]["sequencer"]["ok"], text
+            assert "stop requested" in out["targets"]["sequencer"]["message"]
+            state, snap = _seq_state()
+            # the run ends on the stop (the drivers are stopped first: the sequencer may see their stop first)
+            assert state in ("FAULT", "IDLE") and "stop" in snap["sequencer"]["error"], snap["sequencer"]
+            assert probe.until(lambda: all(probe.state(r) != "MOVING" for r in ROBOTS), 10)
+
+            rc, out, text = run_cli("disable", "aubo")
+            assert rc == 0 and list(out["targets"]) == ["aubo"], text
+            assert probe.until(lambda: probe.state("aubo") == "DISABLED" and probe.state("delta") == "IDLE", 10), \
+                _show(probe)
+
+            rc, out, text = run_cli("claim")
+            assert rc == 1 and not out["ok"] and "no single point of control" in out["message"], text
+            rc, _, text = run_cli("enable", "scara")
+            assert rc == 2 and "unknown robot" in text
+        finally:
+            probe.close()
