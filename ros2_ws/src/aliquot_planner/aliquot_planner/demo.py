@@ -99,6 +99,9 @@ class Cell:
                  "framing:=sof", "autostart:=true", f"cell_config:={cell_cfg}",
                  *[f"{k}:={v}" for k, v in a.items()])
         self.ros("contact_monitor", "contact_monitor.yaml", f"cell_config:={cell_cfg}")
+        # both robots and the zones as markers in `cell`: the bag shows the cell moving (Foxglove, RViz)
+        self.ros("robot_markers", "robot_markers.yaml", f"cell_config:={cell_cfg}")
+        self.ros("zones_publisher", "zones_publisher.yaml", f"artifact_dir:={self.zones}", f"cell_config:={cell_cfg}")
         self.ros("recorder", "recorder.yaml", f"bag_path:={self.out / 'bag'}")
         p = self.seq_extra
         self.ros("sim_vision", "sim_vision.yaml", "source:=file", f"tubes_file:={self.out / 'tubes.yaml'}",

@@ -2,7 +2,8 @@
 
 The same graph as `make demo` (aliquot_planner/demo.py), which is what runs where ros2 launch is not
 available: both emulators, both drivers on their real backends, the coordinator, the sequencer, the
-simulated vision, the recorder and the contact monitor, every node in the /aliquot namespace with its
+simulated vision, the recorder, the contact monitor, the robots' and zones' markers and the operator panel
+(http://127.0.0.1:8080/), every node in the /aliquot namespace with its
 config/<node>.yaml. The Modbus RTU line needs a serial device pair: pass serial_emulator/serial_driver (e.g. the
 two ends of `socat pty,raw,echo=0,link=/tmp/ttyA pty,raw,echo=0,link=/tmp/ttyB`).
 """
@@ -60,5 +61,11 @@ def generate_launch_description() -> LaunchDescription:
              parameters=[_cfg("aliquot_planner", "recorder.yaml")]),
         Node(package="aliquot_planner", executable="contact_monitor", namespace=NS, output="screen",
              parameters=[_cfg("aliquot_planner", "contact_monitor.yaml")]),
+        Node(package="aliquot_planner", executable="robot_markers", namespace=NS, output="screen",
+             parameters=[_cfg("aliquot_planner", "robot_markers.yaml")]),
+        Node(package="aliquot_planner", executable="zones_publisher", namespace=NS, output="screen",
+             parameters=[_cfg("aliquot_planner", "zones_publisher.yaml")]),
+        Node(package="aliquot_planner", executable="operator_panel", namespace=NS, output="screen",
+             parameters=[_cfg("aliquot_planner", "operator_panel.yaml")]),
     ]
     return LaunchDescription(args + emulators + nodes)
