@@ -72,11 +72,26 @@ function render(s) {
 
 function esc(t) { const d = document.createElement("div"); d.textContent = t; return d.innerHTML; }
 
+// The box of every zone footprint of a view, 0.1 m wider on each side [m] (null when no zone is drawn).
+function zoneBounds(sc, view) {
+  const key = "_b_" + view;
+  if (sc[key] !== undefined) return sc[key];
+  let b = null;
+  for (const z of Object.values(sc.zones || {})) {
+    for (const [u0, v0, w, h] of z[view]) {
+      b = b ? [Math.min(b[0], u0), Math.min(b[1], v0), Math.max(b[2], u0 + w), Math.max(b[3], v0 + h)]
+            : [u0, v0, u0 + w, v0 + h];
+    }
+  }
+  sc[key] = b ? [b[0] - 0.1, b[1] - 0.1, b[2] + 0.1, b[3] + 0.1] : null;
+  return sc[key];
+}
+
 function draw(view, s) {
   const cv = $("view-" + view), g = cv.getContext("2d"), W = cv.width, H = cv.height;
   g.clearRect(0, 0, W, H);
   const sc = window.panel.scene;
-  let b = sc && sc.bounds ? sc.bounds[view] : null;
+  let b = sc ? zoneBounds(sc, view) : null;
   if (!b) {
     const pts = s.links.flatMap(l => l[view]);
     if (!pts.length) return;
