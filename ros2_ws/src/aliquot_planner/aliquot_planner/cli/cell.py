@@ -41,8 +41,9 @@ def register(sub) -> None:
         sp = common(cs.add_parser(leaf, help=text))
         sp.add_argument("robots", nargs="*", metavar="ROBOT", help=ROBOT_HELP)
         if leaf == "claim":
-            sp.add_argument("--hold", type=float, default=0.0,
-                            help="keep control this long [s] (0 = claim and exit; negative = until Ctrl-C)")
+            sp.add_argument("--hold", type=float, default=-1.0,
+                            help="keep control this long [s], renewing the lease, then release it (default: "
+                                 "until Ctrl-C; 0 = claim and exit: the lease then lapses, which stops the robot)")
     for leaf, text in (("start", "start a run of the sequencer"), ("pause", "hold before the next motion"),
                        ("resume", "continue a paused run")):
         common(cs.add_parser(leaf, help=text))
@@ -63,8 +64,8 @@ class _Client:
         self.rclpy = rclpy
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node(f"aliquot_cell_cli_{os.getpid()}", namespace=names.NAMESPACE,
-                                      context=self.ctx)
+        # one name for every run: a lease is held and released under it (the drivers know holders by name)
+        self.node = rclpy.create_node("aliquot_cell", namespace=names.NAMESPACE, context=self.ctx)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
 

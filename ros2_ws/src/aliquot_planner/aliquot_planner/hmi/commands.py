@@ -67,9 +67,8 @@ class CellCommands:
         self._spin = spin
         self.timeout_s = float(service_timeout_s)
         self.holder = holder or node.get_fully_qualified_name()
-        self.lease = control.lease_for(node, self.holder)
+        self.lease = control.lease_for(node, self.holder, spin)
         self._clients: dict[tuple[str, str], Any] = {}
-        self._scenario_pub = node.create_publisher(String, names.absolute(names.SCENARIO), qos.LATCHED_QOS)
         self._status: dict[str, payloads.RobotStatus] = {}
         self._rejections: list[payloads.Rejection] = []
         self._cond = threading.Condition()
@@ -118,10 +117,21 @@ class CellCommands:
             self._clients[key] = self.node.create_client(srv_type, names.absolute(name))
         return self._clients[key]
 
-    def _call(self, srv_type, name: str, request, timeout_s: float | None = None) -> tuple[bool, str]:
-        """Call a service; (success, message), or (False, why) when it is not there or does not answer."""
+    def _call(self, srv_type, name: str, request, timeout_s: float | None = None,
+              keep: bool = True) -> tuple[bool, str]:
+        """Call a service; (success, message), or (False, why) when it is not there or does not answer.
+        keep=False: the client exists only for this call (a driver reads a command's sender from who holds a
+        client of its command service, so an idle client of an HMI must not linger there)."""
         timeout_s = self.timeout_s if timeout_s is None else timeout_s
-        cli = self._client(srv_type, name)
+        if not keep:
+            cli = self.node.create_client(srv_type, names.absolute(name))
+            try:
+                return self._call_with(cli, name, request, timeout_s)
+            finally:
+                self.node.destroy_client(cli)
+        return self._call_with(self._client(srv_type, name), name, request, timeout_s)
+
+    def _call_with(self, cli, name: str, request, timeout_s: float) -> tuple[bool, str]:
         if not self._wait(cli.service_is_ready, timeout_s):
             return False, f"service {names.absolute(name)} is not available (is the node running?)"
         fut = cli.call_async(request)
@@ -150,8 +160,8 @@ class CellCommands:
         robots = check_robots(robots)
         try:
             with control.session(self.lease, robots, self.timeout_s):
-                targets = {r: self._call(SetBool, names.driver_service(r, "enable"), SetBool.Request(data=on))
-                           for r in robots}
+                targets = {r: self._call(SetBool, names.driver_service(r, "enable"), SetBool.Request(data=on),
+                                         keep=False) for r in robots}
         except control.ControlError as exc:
             return Outcome(False, f"control refused: {exc}", {r: (False, str(exc)) for r in robots})
         return _combine(targets, "enable" if on else "disable")
@@ -227,8 +237,13 @@ class CellCommands:
 
         try:
             with control.session(self.lease, robots, timeout_s):
-                self._scenario_pub.publish(String(data=msg.to_json()))
-                self._wait(lambda: all(adopted(r) or refused(r) for r in robots), timeout_s)
+                # a publisher for this command only: the drivers take the scenario from its one publisher
+                pub = self.node.create_publisher(String, names.absolute(names.SCENARIO), qos.LATCHED_QOS)
+                try:
+                    pub.publish(String(data=msg.to_json()))
+                    self._wait(lambda: all(adopted(r) or refused(r) for r in robots), timeout_s)
+                finally:
+                    self.node.destroy_publisher(pub)
         except control.ControlError as exc:
             return Outcome(False, f"control refused: {exc}", {r: (False, str(exc)) for r in robots})
         targets = {}

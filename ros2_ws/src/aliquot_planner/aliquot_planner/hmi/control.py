@@ -1,7 +1,8 @@
 """The single point of control, as the HMI tools see it: claim a driver's control with a lease, keep it
-renewed, release it; and who holds it, from a driver's status. A clearly named interface (ControlLease):
-the drivers' lease service and its client helper come from the guarded-driver framework, and the lead wires
-that helper in here (`lease_for`); until then `NoLeaseService` stands in and says so.
+renewed, release it; and who holds it, from a driver's status. A clearly named interface (ControlLease),
+chosen in one place (`lease_for`): `GuardedLease` over the guarded-driver framework's client helper
+(`aliquot_planner.guarded.client.ControlClient`, the drivers' `<robot>_driver/claim_control` service) where
+that framework is installed, else `NoLeaseService`, which says there is nothing to claim.
 
 Every command that needs control (enable, disable, scenario) runs inside `ControlLease.session`, the only
 place the tools touch control; stop never needs it (stopping is always allowed).
@@ -56,9 +57,46 @@ class NoLeaseService:
         return False
 
 
-def lease_for(node: Any, holder: str) -> ControlLease:
-    """The control client for an rclpy node (the one place the lease helper is chosen)."""
-    return NoLeaseService(holder)
+class GuardedLease:
+    """ControlLease over the framework's ControlClient: one client per set of robots, renewed by its timer
+    while the node spins (the CLI spins while it holds; the panel's executor always does)."""
+
+    def __init__(self, node: Any, client_cls: Any, spin: Any = None, lease_s: float = 2.0) -> None:
+        self.node, self._cls, self.lease_s = node, client_cls, float(lease_s)
+        self.holder = node.get_fully_qualified_name()
+        self._spin = (lambda: spin(0.02)) if spin is not None else None
+        self._held: dict[tuple[str, ...], Any] = {}
+
+    def available(self) -> bool:
+        return True
+
+    def claim(self, robots: Sequence[str], timeout_s: float) -> tuple[bool, str]:
+        key = tuple(robots)
+        cli = self._held.get(key) or self._cls(self.node, key, lease_s=self.lease_s)
+        ok, msg = cli.claim(timeout=timeout_s, spin=self._spin)
+        if ok:
+            self._held[key] = cli
+        else:
+            cli.close()
+        return ok, msg
+
+    def release(self, robots: Sequence[str], timeout_s: float) -> tuple[bool, str]:
+        key = tuple(robots)
+        cli = self._held.pop(key, None) or self._cls(self.node, key, lease_s=self.lease_s)
+        try:
+            return cli.release(timeout=timeout_s, spin=self._spin)
+        finally:
+            cli.close()
+
+
+def lease_for(node: Any, holder: str, spin: Any = None) -> ControlLease:
+    """The control client for an rclpy node (the one place the lease helper is chosen); spin(timeout_s) is
+    called while waiting when the caller spins the node itself (None: another thread spins it)."""
+    try:
+        from aliquot_planner.guarded.client import ControlClient
+    except ImportError:  # drivers without the single point of control
+        return NoLeaseService(holder)
+    return GuardedLease(node, ControlClient, spin)
 
 
 @contextlib.contextmanager
