@@ -1,9 +1,9 @@
 """`aliquot cell ... --json` against the real nodes over Fast DDS: both drivers (sim backends) and the
 sequencer as processes, the CLI as a subprocess, a probe node checking what the CLI reports and does.
 
-status shows both drivers; enable arms them; scenario is adopted by both drivers (and shown); start, pause,
-resume reach the sequencer; stop stops both robots mid-motion and the sequencer's run; disable disarms;
-claim says plainly that these drivers offer no single point of control yet; bad arguments exit 2."""
+status shows both drivers; enable arms them; scenario is adopted by both drivers (and shown); stop stops both
+robots mid-motion; disable disarms one; claim holds the drivers' lease (or says plainly that the drivers offer
+no single point of control); bad arguments exit 2; start, pause, resume and stop reach the sequencer."""
 from __future__ import annotations
 
 import numpy as np
@@ -38,8 +38,6 @@ def test_the_cli_drives_the_running_cell(tmp_path, zones_dir):
     cell_cfg = demo_cell_config(tmp_path)
     with Processes() as procs:
         start_sim_drivers(procs, tmp_path, zones_dir)
-        # a long photograph timeout: with no camera the run stays RUNNING at the photography point
-        start_sequencer(procs, tmp_path, zones_dir, cell_cfg, "event_timeout_s:=300.0")
         probe = Probe()
         try:
             logs = lambda: "\n".join(f.read_text()[-2000:] for f in tmp_path.glob("*.log"))  # noqa: E731
@@ -61,25 +59,45 @@ def test_the_cli_drives_the_running_cell(tmp_path, zones_dir):
             rc, out, text = run_cli("scenario")
             assert rc == 0 and out["drivers"] == {"delta": "interaction", "aubo": "interaction"}, text
 
-            # stop: both robots mid-motion come to rest, short of their goals
+            # stop (needs no control): both robots mid-motion, sent by the probe, come to rest short of their goals
+            ok, why = probe.claim()
+            assert ok, why
             q0 = {r: np.array(probe.status[r].joint_positions_rad) for r in ROBOTS}
             for r in ROBOTS:
                 probe.move(r, SLOW_MOVE[r], 60.0)  # slow: a loaded machine takes seconds to start the CLI
             assert probe.until(lambda: all(probe.state(r) == "MOVING" for r in ROBOTS), 10), _show(probe)
             rc, out, text = run_cli("stop")
             assert rc == 0 and out["ok"], text
-            assert out["targets"]["sequencer"]["ok"]
+            assert out["targets"]["sequencer"] == {"ok": True, "message": "no sequencer running"}
             assert probe.until(lambda: all(probe.state(r) == "IDLE" and probe.status[r].last_result == "stopped"
                                            for r in ROBOTS), 10), _show(probe)
             for r in ROBOTS:
                 moved = np.abs(np.array(probe.status[r].joint_positions_rad) - q0[r]).max()
                 assert moved < 0.95 * np.abs(SLOW_MOVE[r]).max(), (r, moved)
+            assert probe.release()[0]
+
+            rc, out, text = run_cli("disable", "aubo")
+            assert rc == 0 and list(out["targets"]) == ["aubo"], text
+            assert probe.until(lambda: probe.state("aubo") == "DISABLED" and probe.state("delta") == "IDLE", 10), \
+                _show(probe)
+            rc, out, text = run_cli("enable", "aubo")
+            assert rc == 0 and out["ok"], text
+
+            if probe.lease.available():  # the drivers' single point of control: claim holds it, then gives it back
+                rc, out, text = run_cli("claim", "--hold", "1")
+                assert rc == 0 and out["action"] == "release" and out["ok"], text
+            else:
+                rc, out, text = run_cli("claim")
+                assert rc == 1 and not out["ok"] and "no single point of control" in out["message"], text
+            rc, _, text = run_cli("enable", "scara")
+            assert rc == 2 and "unknown robot" in text
 
             # the sequencer: start, pause, resume, stop
-            rc, out, text = run_cli("start")
+            # (a long photograph timeout: with no camera the run stays RUNNING at the photography point)
+            start_sequencer(procs, tmp_path, zones_dir, cell_cfg, "event_timeout_s:=300.0")
+            rc, out, text = run_cli("start", "--timeout", "30")
             assert rc == 0 and out["ok"] and "started" in out["message"], text
-            state, _ = _seq_state()
-            assert state == "RUNNING", text
+            assert _seq_state()[0] == "RUNNING", text
             rc, out, text = run_cli("pause")
             assert rc == 0 and out["ok"], text
             assert _seq_state()[0] == "PAUSED"
@@ -95,15 +113,5 @@ def test_the_cli_drives_the_running_cell(tmp_path, zones_dir):
             # the run ends on the stop (the drivers are stopped first: the sequencer may see their stop first)
             assert state in ("FAULT", "IDLE") and "stop" in snap["sequencer"]["error"], snap["sequencer"]
             assert probe.until(lambda: all(probe.state(r) != "MOVING" for r in ROBOTS), 10)
-
-            rc, out, text = run_cli("disable", "aubo")
-            assert rc == 0 and list(out["targets"]) == ["aubo"], text
-            assert probe.until(lambda: probe.state("aubo") == "DISABLED" and probe.state("delta") == "IDLE", 10), \
-                _show(probe)
-
-            rc, out, text = run_cli("claim")
-            assert rc == 1 and not out["ok"] and "no single point of control" in out["message"], text
-            rc, _, text = run_cli("enable", "scara")
-            assert rc == 2 and "unknown robot" in text
         finally:
             probe.close()

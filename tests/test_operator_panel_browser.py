@@ -101,8 +101,10 @@ def test_panel_in_a_browser(tmp_path, zones_dir):
                 assert 0.0 <= c["shown_s"] - c["stamp_s"] < 1.0, (r, c)
 
             # STOP stops both robots mid-motion
-            out = CellCommands(probe.node, spin=probe.spin).scenario("interaction")
+            out = CellCommands(probe.node).scenario("interaction")
             assert out.ok, out.message
+            ok, why = probe.claim()  # the motions come from the probe: it holds control (where there is a lease)
+            assert ok, why
             assert page(lambda: text("scenario").startswith("interaction")), text("scenario")
             q0 = {r: np.array(probe.status[r].joint_positions_rad) for r in ROBOTS}
             for r in ROBOTS:
@@ -116,6 +118,7 @@ def test_panel_in_a_browser(tmp_path, zones_dir):
                 moved = np.abs(np.array(probe.status[r].joint_positions_rad) - q0[r]).max()
                 assert moved < 0.95 * np.abs(SLOW_MOVE[r]).max(), (r, moved)
             assert page(lambda: text("result").startswith("stop: ok")), text("result")
+            assert probe.release()[0]
             assert page(lambda: text("delta-state") == "IDLE" and text("delta-last").startswith("stopped"))
             assert page(lambda: text("aubo-state") == "IDLE" and text("aubo-last").startswith("stopped"))
 

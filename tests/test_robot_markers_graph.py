@@ -67,14 +67,16 @@ def test_the_bag_shows_both_robots_moving(tmp_path, zones_dir):
             assert wait_for(lambda: all(recording(t) for t in (names.ROBOT_MARKERS, names.ZONES_MARKERS,
                                                                 names.DELTA_JOINT_STATES, names.AUBO_JOINT_STATES)),
                             40, spin=probe.spin), logs()
-            cmd = CellCommands(probe.node, spin=probe.spin)
+            cmd = CellCommands(probe.node)
             assert cmd.enable().ok
             assert cmd.scenario("interaction").ok
+            assert probe.claim()[0]
             for r in ROBOTS:
                 probe.move(r, SLOW_MOVE[r], 2.0)
             assert probe.until(lambda: all(probe.status[r].last_result == "succeeded" for r in ROBOTS), 20), \
                 probe.status
             probe.until(lambda: False, 0.5)
+            assert probe.release()[0]
             assert procs.stop(rec, timeout=15) == 0
         finally:
             probe.close()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -63,7 +64,9 @@ def run_cli(*args: str, timeout_s: float = 90.0) -> tuple[int, dict | None, str]
 
 
 class Probe:
-    """A test node: both drivers' statuses (with the wall time each change arrived) and slow motions."""
+    """A test node spun by a thread of its own: both drivers' statuses (with the wall time each change
+    arrived), slow motions, and the control lease (`claim`/`release`: the drivers take motions only from the
+    holder where they have a single point of control; the thread keeps the lease renewed)."""
 
     def __init__(self) -> None:
         import rclpy
@@ -84,6 +87,33 @@ class Probe:
                                                    qos.STATE_QOS) for r in names.ROBOTS}
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
+        from aliquot_planner.hmi import control
+
+        self.lease = control.lease_for(self.node, self.node.get_fully_qualified_name())
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin_forever, daemon=True)
+        self._thread.start()
+
+    def _spin_forever(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self.ex.spin_once(timeout_sec=0.02)
+            except Exception:  # noqa: BLE001 - the context went down at close
+                if self._stop.is_set():
+                    return
+                raise
+
+    def claim(self, timeout_s: float = 15.0) -> tuple[bool, str]:
+        """Claim both drivers' control (nothing to claim where they have no lease: ok)."""
+        if not self.lease.available():
+            return True, "no lease service"
+        return self.lease.claim(names.ROBOTS, timeout_s)
+
+    def release(self, timeout_s: float = 10.0) -> tuple[bool, str]:
+        """Release both drivers' control."""
+        if not self.lease.available():
+            return True, "no lease service"
+        return self.lease.release(names.ROBOTS, timeout_s)
 
     def _on_status(self, robot: str, msg) -> None:
         st = payloads.RobotStatus.from_msg(msg)
@@ -94,10 +124,11 @@ class Probe:
         self.status[robot] = st
 
     def spin(self, t: float = 0.02) -> None:
-        self.ex.spin_once(timeout_sec=t)
+        """Let the thread spin (a pause)."""
+        time.sleep(t)
 
     def until(self, pred, timeout_s: float = 20.0) -> bool:
-        return wait_for(pred, timeout_s, spin=self.spin)
+        return wait_for(pred, timeout_s)
 
     def state(self, robot: str) -> str | None:
         st = self.status.get(robot)
@@ -124,6 +155,8 @@ class Probe:
         return payloads.command_id(m.header.stamp)
 
     def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
         self.ex.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.ctx)
