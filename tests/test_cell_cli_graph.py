@@ -75,6 +75,7 @@ def test_the_cli_drives_the_running_cell(tmp_path, zones_dir):
                 moved = np.abs(np.array(probe.status[r].joint_positions_rad) - q0[r]).max()
                 assert moved < 0.95 * np.abs(SLOW_MOVE[r]).max(), (r, moved)
             assert probe.release()[0]
+            probe.quiet()  # the sequencer will be the one commander on the trajectory topics
 
             rc, out, text = run_cli("disable", "aubo")
             assert rc == 0 and list(out["targets"]) == ["aubo"], text

@@ -83,8 +83,8 @@ class Probe:
         for r in names.ROBOTS:
             self.node.create_subscription(String, names.robot_topic(r, "status"),
                                           lambda m, r=r: self._on_status(r, m), qos.LATCHED_QOS)
-        self.traj = {r: self.node.create_publisher(JointTrajectory, names.robot_topic(r, "joint_trajectory"),
-                                                   qos.STATE_QOS) for r in names.ROBOTS}
+        self.traj: dict = {}   # trajectory publishers, made by move(), dropped by quiet()
+        self._JointTrajectory = JointTrajectory
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         from aliquot_planner.hmi import control
@@ -151,8 +151,19 @@ class Probe:
             t = f * duration_s
             pt.time_from_start = Duration(sec=int(math.floor(t)), nanosec=int((t - math.floor(t)) * 1e9))
             m.points.append(pt)
+        if robot not in self.traj:
+            self.traj[robot] = self.node.create_publisher(self._JointTrajectory,
+                                                          names.robot_topic(robot, "joint_trajectory"), qos.STATE_QOS)
+            wait_for(lambda: self.traj[robot].get_subscription_count() > 0, 10.0)
         self.traj[robot].publish(m)
         return payloads.command_id(m.header.stamp)
+
+    def quiet(self) -> None:
+        """Drop the trajectory publishers: a driver with a single point of control refuses motions while a
+        node other than the holder publishes on its trajectory topic (e.g. before a sequencer run)."""
+        for pub in self.traj.values():
+            self.node.destroy_publisher(pub)
+        self.traj.clear()
 
     def close(self) -> None:
         self._stop.set()
