@@ -53,11 +53,13 @@ def test_the_cli_drives_the_running_cell(tmp_path, zones_dir):
             assert set(out["targets"]) == set(ROBOTS)
             assert probe.until(lambda: all(probe.status[r].enabled for r in ROBOTS), 10)
 
-            rc, out, text = run_cli("scenario", "interaction")
+            # dosing: the robots work apart (the power-on poses are too close for a delta motion in interaction
+            # where the drivers check the other robot's links)
+            rc, out, text = run_cli("scenario", "dosing")
             assert rc == 0 and out["ok"], text
-            assert probe.until(lambda: all(probe.status[r].scenario == "interaction" for r in ROBOTS), 5)
+            assert probe.until(lambda: all(probe.status[r].scenario == "dosing" for r in ROBOTS), 5)
             rc, out, text = run_cli("scenario")
-            assert rc == 0 and out["drivers"] == {"delta": "interaction", "aubo": "interaction"}, text
+            assert rc == 0 and out["drivers"] == {"delta": "dosing", "aubo": "dosing"}, text
 
             # stop (needs no control): both robots mid-motion, sent by the probe, come to rest short of their goals
             ok, why = probe.claim()
