@@ -101,11 +101,11 @@ def test_panel_in_a_browser(tmp_path, zones_dir):
                 assert 0.0 <= c["shown_s"] - c["stamp_s"] < 1.0, (r, c)
 
             # STOP stops both robots mid-motion
-            out = CellCommands(probe.node).scenario("interaction")
+            out = CellCommands(probe.node).scenario("dosing")  # the robots apart: no separation question
             assert out.ok, out.message
             ok, why = probe.claim()  # the motions come from the probe: it holds control (where there is a lease)
             assert ok, why
-            assert page(lambda: text("scenario").startswith("interaction")), text("scenario")
+            assert page(lambda: text("scenario").startswith("dosing")), text("scenario")
             q0 = {r: np.array(probe.status[r].joint_positions_rad) for r in ROBOTS}
             for r in ROBOTS:
                 probe.move(r, SLOW_MOVE[r], 60.0)

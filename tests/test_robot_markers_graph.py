@@ -69,7 +69,7 @@ def test_the_bag_shows_both_robots_moving(tmp_path, zones_dir):
                             40, spin=probe.spin), logs()
             cmd = CellCommands(probe.node)
             assert cmd.enable().ok
-            assert cmd.scenario("interaction").ok
+            assert cmd.scenario("dosing").ok  # the robots apart: no separation question
             assert probe.claim()[0]
             for r in ROBOTS:
                 probe.move(r, SLOW_MOVE[r], 2.0)
