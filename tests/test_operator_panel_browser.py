@@ -99,6 +99,8 @@ def test_panel_in_a_browser(tmp_path, zones_dir):
             assert set(idle) == set(ROBOTS), shown
             for r, c in idle.items():
                 assert 0.0 <= c["shown_s"] - c["stamp_s"] < 1.0, (r, c)
+            print("panel latency (status stamp -> shown) [s]:",
+                  {r: round(c["shown_s"] - c["stamp_s"], 3) for r, c in idle.items()})
 
             # STOP stops both robots mid-motion
             out = CellCommands(probe.node).scenario("dosing")  # the robots apart: no separation question
