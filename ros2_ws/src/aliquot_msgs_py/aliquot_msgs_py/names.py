@@ -25,6 +25,8 @@ DELTA_CARTESIAN_TARGET = "delta/cartesian_target"
 
 # Planner
 ZONES_MARKERS = "zones/markers"
+# Both robots' links and payload from the measured joints (robot_markers), beside the zones
+ROBOT_MARKERS = "robots/markers"
 
 # Contact monitor
 CONTACTS = "monitor/contacts"
@@ -85,5 +87,6 @@ TOPIC_TYPES = {
     DELTA_CARTESIAN_TARGET: "geometry_msgs/msg/PointStamped",
     ZONES_MARKERS: "visualization_msgs/msg/MarkerArray",
     CONTACTS: "std_msgs/msg/String",
+    ROBOT_MARKERS: "visualization_msgs/msg/MarkerArray",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }

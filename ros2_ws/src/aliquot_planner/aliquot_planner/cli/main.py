@@ -13,6 +13,7 @@ SUBCOMMANDS = (
     ("bag", "aliquot_planner.cli.bag"),
     ("experiments", "aliquot_planner.cli.experiments"),
     ("preflight", "aliquot_planner.cli.preflight"),
+    ("cell", "aliquot_planner.cli.cell"),
 )
 
 
