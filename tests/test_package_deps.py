@@ -30,6 +30,8 @@ PY_KEYS = {
     "serial": "python3-serial",
     "pymodbus": "python3-pymodbus",
     "rosbags": "python3-rosbags-pip",
+    "aiohttp": "python3-aiohttp",
+    "selenium": "python3-selenium",
     "mcap": "mcap-ros2-support",        # the rosdep key of mcap-ros2-support, which brings mcap with it
     "mcap_ros2": "mcap-ros2-support",
     "pytest": "python3-pytest",

@@ -28,6 +28,8 @@ NODES = {
     "recorder": "aliquot_planner.nodes.recorder",
     "contact_monitor": "aliquot_planner.nodes.contact_monitor",
     "zones_publisher": "aliquot_planner.nodes.zones_publisher",
+    "operator_panel": "aliquot_planner.nodes.operator_panel",
+    "robot_markers": "aliquot_planner.nodes.robot_markers",
 }
 
 

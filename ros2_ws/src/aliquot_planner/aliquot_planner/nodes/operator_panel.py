@@ -25,6 +25,7 @@ from aliquot_planner.config import load_cell_config, repo_root
 from aliquot_planner.hmi.commands import CellCommands
 from aliquot_planner.hmi.state import CellState
 from aliquot_planner.hmi.topics import subscribe_joints, subscribe_state
+from aliquot_planner.nodes.params.operator_panel import SCHEMA
 from aliquot_planner.nodes.runtime import spin_until_signal
 from aliquot_planner.panel.server import PanelServer
 from aliquot_planner.viz import scene
@@ -40,15 +41,7 @@ class OperatorPanel(Node):
     def __init__(self, **kwargs):
         kwargs.setdefault("namespace", "/aliquot")
         super().__init__("operator_panel", **kwargs)
-        d = self.declare_parameter
-        d("host", "127.0.0.1")
-        d("port", 8080)
-        d("allow_remote", False)
-        d("push_period_s", 0.1)
-        d("service_timeout_s", 5.0)
-        d("cell_config", "")
-        d("zones_dir", "build/zones")
-        d("aubo_base_m", [-0.25, 0.0, -1.13])
+        SCHEMA.declare(self)
         v = lambda k: self.get_parameter(k).value  # noqa: E731
         host = str(v("host"))
         if not v("allow_remote") and not ipaddress.ip_address(host if host != "localhost" else "127.0.0.1").is_loopback:

@@ -29,6 +29,7 @@ from aliquot_msgs_py import names, payloads, qos
 from aliquot_planner.cell.params import aubo_base_from_zones
 from aliquot_planner.config import load_cell_config, repo_root
 from aliquot_planner.kinematics import payload as pk
+from aliquot_planner.nodes.params.robot_markers import SCHEMA
 from aliquot_planner.nodes.runtime import spin_until_signal
 from aliquot_planner.viz import scene
 from aliquot_planner.viz.capsules import capsules
@@ -97,16 +98,7 @@ class RobotMarkers(Node):
     def __init__(self, **kwargs):
         kwargs.setdefault("namespace", names.NAMESPACE)
         super().__init__("robot_markers", **kwargs)
-        d = self.declare_parameter
-        d("cell_config", "")
-        d("zones_dir", "build/zones")
-        d("aubo_base_m", [-0.25, 0.0, -1.13])
-        d("frame_id", names.FRAME_CELL)
-        d("rate_hz", 10.0)
-        d("lifetime_s", 1.0)
-        d("delta_rgba", [0.12, 0.53, 0.9, 0.9])
-        d("aubo_rgba", [0.98, 0.55, 0.0, 0.9])
-        d("payload_rgba", [0.26, 0.63, 0.28, 0.9])
+        SCHEMA.declare(self)
         v = lambda k: self.get_parameter(k).value  # noqa: E731
         rate = float(v("rate_hz"))
         if not (rate > 0 and np.isfinite(rate)):
