@@ -95,6 +95,7 @@ def test_no_cycle_in_progress_when_idle():
 def test_diag_key_and_holder():
     assert diag_key("/aliquot/sequencer") == diag_key("aliquot/sequencer") == "sequencer"
     assert diag_key("/other/sequencer") == "other/sequencer"
+    assert diag_key("/aliquot/sequencer: cycle") == diag_key("aliquot/sequencer/cycle") == "sequencer/cycle"
     st = payloads.RobotStatus(robot="delta", stamp_s=1.0, state="IDLE", enabled=True, connected=True,
                               extra={"holder": "hmi-2"})
     assert control.holder_of(st) == "hmi-2"

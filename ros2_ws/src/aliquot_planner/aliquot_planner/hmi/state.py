@@ -21,9 +21,10 @@ KEEP = 10
 
 
 def diag_key(name: str) -> str:
-    """A /diagnostics status name without the leading slash and namespace ('/aliquot/sequencer' and
-    'aliquot/sequencer' both give 'sequencer')."""
-    key = name.lstrip("/")
+    """A /diagnostics status name without the leading slash and namespace, a component after ': ' joined with
+    '/' ('/aliquot/sequencer', 'aliquot/sequencer' give 'sequencer'; '/aliquot/sequencer: cycle' and
+    'aliquot/sequencer/cycle' give 'sequencer/cycle')."""
+    key = name.lstrip("/").replace(": ", "/")
     ns = names.NAMESPACE.strip("/") + "/"
     return key[len(ns):] if key.startswith(ns) else key
 
