@@ -98,7 +98,10 @@ class OperatorPanel(Node):
 
     def command(self, body: dict) -> dict:
         """A button: run the action through CellCommands (blocking; the web server calls it in a worker)."""
-        out = self.commands.run(body["action"], body.get("robots"))
+        if body["action"] == "stop":  # this node has long discovered a running sequencer: do not wait for one
+            out = self.commands.stop(body.get("robots"), sequencer_wait_s=0.2)
+        else:
+            out = self.commands.run(body["action"], body.get("robots"))
         self.get_logger().info(f"panel: {body['action']} -> {'ok' if out.ok else 'FAILED'}: {out.message}")
         return out.to_dict()
 
