@@ -41,9 +41,10 @@ function render(s) {
                                   stamp_s: st.stamp_s, shown_s: Date.now() / 1000 });
     }
   }
-  const sc = s.scenario;
-  setText("scenario", sc ? sc.scenario + (sc.aubo_carrying ? " (AUBO carries " + sc.aubo_carrying + ")" : "") : "none");
-  setText("scenario-reason", sc ? sc.reason : "");
+  const sc = s.scenario, active = activeScenario(s);
+  const carrying = s.robots.aubo ? s.robots.aubo.carrying : (sc ? sc.aubo_carrying : null);
+  setText("scenario", active ? active + (carrying ? " (AUBO carries " + carrying + ")" : "") : "none");
+  setText("scenario-reason", sc && sc.scenario === active ? sc.reason : (active ? "as the drivers report it" : ""));
   const p = s.plan;
   setText("plan-mode", p ? p.tube_id + " / " + p.mode : "no plan");
   setText("plan-point", p ? vec(p.point_m) : "-");
@@ -68,6 +69,14 @@ function render(s) {
   draw("side", s);
   window.panel.last = s;
   window.panel.messages += 1;
+}
+
+// The scenario in force: what both drivers report (they adopt it), else the last one published.
+function activeScenario(s) {
+  const d = s.robots.delta, a = s.robots.aubo;
+  if (d && a && d.scenario && d.scenario === a.scenario) return d.scenario;
+  if (d && a && (d.scenario || a.scenario)) return "delta " + (d.scenario || "none") + " / AUBO " + (a.scenario || "none");
+  return s.scenario ? s.scenario.scenario : null;
 }
 
 function esc(t) { const d = document.createElement("div"); d.textContent = t; return d.innerHTML; }
@@ -108,7 +117,7 @@ function draw(view, s) {
     for (const [u0, v0, w, h] of z[view]) g.fillRect(X(u0), Y(v0 + h), k * w, k * h);
   }
   rects("table", "rgba(176,190,197,0.8)");
-  const active = s.scenario ? s.scenario.scenario : null;
+  const active = activeScenario(s);
   if (active && sc && sc.scenario_zones[active]) {
     const [zin, zout] = sc.scenario_zones[active];
     rects(zin, "rgba(30,136,229,0.18)");
