@@ -94,6 +94,15 @@ table:
   centre_xy_m: [0.0, 0.0]
   # The table surface height is z_O (Eq. 25), where the AUBO base stands; null = computed by the zone build.
   surface_z_m: null
+  # The guard checks every link against the table (and the fixtures below) by the exact distance from its
+  # capsule to the box, not by cells (zones/obstacles.py). The link radii already hold 10 mm of clearance
+  # each (the radius rule above); this is the least further gap to the table's surface: 5 mm covers the
+  # AUBO's repeatability (+-0.02 mm), the table's flatness over 1.5 m (~1-2 mm) and its height's measurement.
+  clearance_m: 0.005
+  depth_m: 0.75               # the box reaches this far below the surface (the table's frame and the floor)
+  # Fixed fixtures no link may enter, boxes [m, cell]: {name, min_m: [x, y, z], max_m: [x, y, z]}. None in
+  # Figure 26 beyond the racks and the tip and tube holders, which the robots reach into by design.
+  fixtures: []
 
 zones:
   delta_m: 0.05               # approximation accuracy delta of Eq. 18 (Section 5 uses 50 mm)
@@ -132,6 +141,11 @@ zones:
   # 25 mm position lattice points keeps its cells inside; the delta keeps in and the AUBO keeps out of the
   # same inflated zone, so any value is safe: larger admits more delta paths, smaller leaves the AUBO more.
   guard_margin_m: 0.02
+  # The guard's dosing zone is the work safety zone of the delta's dosing work at the layout's sites (tips,
+  # small tubes, the moves between, zones/dosing_work.py), each link inflated by this: the tip's path error
+  # (the delta's xy limit is 1 mm, Section 6) and the guard's sampling between build samples (5 mm apart,
+  # links moving < 10 mm) stay inside. Table 1's dosing column keeps the paper's x >= 0 half.
+  dosing_work_tolerance_m: 0.02
   # Scenario 2's delta positions keep their links out of the cells of the AUBO's first this-many links swept
   # over theta1 (its pedestal: base and shoulder, which no joint but theta1 moves and every configuration
   # holds somewhere on that sweep). 1 (the base alone) leaves the delta's zone free to hug the shoulder's
@@ -141,19 +155,33 @@ zones:
   threads: 2                    # worker threads of the compiled AUBO enumeration
 
 layout:
-  # Figure 26 positions in `cell` (x right toward the dosing zones, y toward the new-tube rack), for the
-  # sequencer and the timing model. Section 6.2's case lives on this layout: the delta is released from the
-  # new-tips zone at (150, 450) mm and the photography point is at (0, 500) mm; the line of interaction
-  # (red in Fig. 26) runs from the photography point toward the spent-tube rack, along -y.
-  photo_point_m: [0.0, 0.50, -0.95]         # where the AUBO holds a tube for the camera (tube mouth)
+  # The sites the cell runs (sequencer, DES, plan check, demo), in `cell` [m]; AUBO points are tube mouths,
+  # delta points tool tips. The guard's dosing zone is built from the delta's sites (zones/dosing_work.py) and
+  # the artifact's hash covers this section: a change rebuilds the zones.
+  # Figure 26 gives: the table (150 x 110 cm), the delta's release point at the new tips (150, 450) mm and the
+  # photography point's y1 = 500 mm; the other sites are drawn, not dimensioned. With the Figure 26 sites
+  # (photo (0, 0.50), new tips (0.15, 0.45), used tips (0.45, 0.10), small tubes (0.45, -0.25), racks at
+  # (-0.35, +0.45 / -0.40)) the offline plan check finds 10-20 refusals and contacts of 47-75 mm (rod 3a in the
+  # AUBO's elbow: the delta at its new tips hangs chain 3's rods over the AUBO's reach toward y = +0.5), in
+  # `interaction` and in `dosing` alike. The compact sites below pass it in `interaction` (sequencer.yaml
+  # use_dosing_scenario: false), payload included; each moved from Figure 26 by (mm, in xy): photo point 307,
+  # new tips 332, used tips 244, small tubes 269, new rack 36, spent rack 36 (zones/README.md, "Layout").
+  # Heights: the table surface is z_O = -1.042 m (the refined placement); every site at -0.85 m keeps a 100 mm
+  # tube held at the photography point 92 mm above it and the dosing head (r 35 mm, 30 mm descents) >= 27 mm
+  # clear of it (exact distance); the rack mouths at -0.87 m are a 100 mm tube in a rack with a 72 mm floor.
+  photo_point_m: [0.067, 0.20, -0.85]       # where the AUBO holds a tube for the camera (tube mouth)
   interaction_direction: [0.0, -1.0, 0.0]   # unit vector of the red line, toward the spent rack
   interaction_segment_length_m: 0.40        # usable length of the red line from the photography point
-  new_rack_m: [-0.35, 0.45, -0.92]          # rack of new tubes (bottom left in Fig. 26); mouths of 100 mm tubes in a rack on the table
-  spent_rack_m: [-0.35, -0.40, -0.92]       # rack of spent tubes (top left); tube mouths
-  new_tips_m: [0.15, 0.45, -0.95]           # tip pick-up: the delta's release point of Section 6.2
-  used_tips_m: [0.45, 0.10, -0.95]          # tip drop
-  small_tubes_m: [0.45, -0.25, -0.95]       # where the delta dispenses aliquots
-  delta_approach_z_m: -0.90                 # tip height above the tube mouth before the descent
+  new_rack_m: [-0.37, 0.42, -0.87]          # rack of new tubes (bottom left in Fig. 26); tube mouths
+  spent_rack_m: [-0.37, -0.37, -0.87]       # rack of spent tubes (top left); tube mouths
+  new_tips_m: [0.24, 0.13, -0.85]           # tip pick-up: the delta's release point of Section 6.2
+  used_tips_m: [0.25, -0.04, -0.85]         # tip drop
+  small_tubes_m: [0.32, 0.00, -0.85]        # where the delta dispenses aliquots: to +x of the line, so that the
+                                            # dosing head leaving the tube moves away from it (toward -y as the
+                                            # AUBO's tube, at (0.21, -0.10) it came 14 mm into the tube's rim)
+  # tip height before the descent into the held tube and after the withdrawal: 90 mm above the mouth, so the
+  # dosing head's capsule (r 35 mm) clears the tube's (r 16.5 mm) as the tube moves off (at 50 mm: -1.5 mm)
+  delta_approach_z_m: -0.76
 
 dynamics:
   # Section 6: dynamic model of the delta (the paper's Simscape model, Figs. 22-24) for the tracking-error

@@ -109,7 +109,7 @@ def test_zone_refusal_sends_nothing(emu, guard, scenario):
     first, q_bad = bad_target(guard, scenario)
     out = core.handle_trajectory(traj([first, q_bad], dt=3.0))
     assert not out.accepted and out.result == "refused"
-    assert out.reason.startswith(f"zone guard ({scenario}") and "enters the" in out.reason
+    assert out.reason.startswith(f"zone guard ({scenario}") and ("enters the" in out.reason or "from the table" in out.reason)
     assert emu.motions() == []
     # The same path is a violation to the independent re-check too (the guard is not merely strict).
     assert core.last_result == "refused" and core.state == "IDLE"

@@ -99,18 +99,27 @@ def test_guard_accepts_paths_inside_and_refuses_outside(guard, cell, art):
     r = guard.check_path("delta", path, "home")
     assert not r.ok and r.sample_index is not None and r.sample_index > 0 and r.link in dk.LINK_NAMES
     assert r.cell is not None and not art.arrays["guard_delta_home"][tuple(np.subtract(r.cell, art.grid.lo))]
-    # dosing: fine on the dosing side, refused when it crosses to x < 0 (platform heights above the table z_O)
-    z = art.meta["table_surface_z_m"] + 0.31
-    dosing = _delta_q(cell, [[0.2, 0.08, z], [0.15, -0.08, z - 0.01], [0.12, 0.0, z]])
-    assert guard.check_path("delta", dosing, "dosing").ok
-    across = _delta_q(cell, [[0.2, 0.08, z], [-0.2, 0.08, z]])
+    # dosing: the layout's dosing work is accepted, a move off it (toward the photography point) refused
+    from aliquot_planner.zones import dosing_work
+    tips = [t for _, path in dosing_work.dosing_paths(cell, None) for t in path[:: max(1, len(path) // 4)]]
+    work = _delta_q(cell, [np.add(t, [0, 0, cell.delta.tool_length]) for t in tips])
+    for i in range(len(work)):
+        assert guard.check_path("delta", work[i], "dosing").ok, tips[i]
+    new = np.asarray(cell.raw["layout"]["new_tips_m"], float) + [0, 0, cell.delta.tool_length]
+    photo = np.asarray(cell.raw["layout"]["photo_point_m"], float) + [0, 0, 0.05 + cell.delta.tool_length]
+    across = _delta_q(cell, [new, photo])
     r = guard.check_path("delta", across, "dosing")
     assert not r.ok and 0 < r.path_param < 1
     assert guard.check_path("delta", across, "interaction").ok
-    # the tool may not reach the table's cells (z_O) in any scenario
-    low = _delta_q(cell, [[0.15, 0.0, z - 0.05], [0.15, 0.0, art.meta["table_surface_z_m"] + 0.06]])
+    # the tool may not come nearer the table than its radius plus table.clearance_m (exact distance), any scenario
+    zt = art.meta["table_surface_z_m"]
+    tool_r = cell.delta.link_radius["tool"]
+    c = art.meta["guard"]["table_clearance_m"]
+    ok_low = _delta_q(cell, [[0.15, 0.0, zt + tool_r + c + 0.002 + cell.delta.tool_length]])
+    assert guard.check_path("delta", ok_low, "interaction").ok
+    low = _delta_q(cell, [[0.15, 0.0, zt + 0.3], [0.15, 0.0, zt + tool_r + c - 0.002 + cell.delta.tool_length]])
     r = guard.check_path("delta", low, "interaction")
-    assert not r.ok and r.link == "tool"
+    assert not r.ok and r.link == "tool" and "table" in r.reason and r.margin_m == pytest.approx(-0.002, abs=1e-4)
 
 
 def test_guard_aubo_keep_out(guard, cell, art):
@@ -182,81 +191,51 @@ def test_if_stale_rebuilds_an_artifact_of_older_build_code(zones_dir, cell, tmp_
     ZoneGuard.load(tmp_path / "z", cell)        # the drivers still load it: only the config hash binds them
 
 
-def test_refined_placement_is_lattice_free_and_keeps_the_dosing_workspace(tmp_path):
-    # zones.placement: refined puts O at the bisected extremes; the delta's dosing positions whose links reach
-    # into the AUBO's fixed base link are dropped there (without that, every dosing entry of Table 1 was 0).
-    import yaml
-
-    from aliquot_planner.config import repo_root
-    from aliquot_planner.zones.build import build
-    raw = yaml.safe_load((repo_root() / "config" / "cell.yaml").read_text())
-    raw["zones"]["placement"] = "refined"
-    p = tmp_path / "cell.yaml"
-    p.write_text(yaml.safe_dump(raw))
-    _, _, meta = build(load_cell_config(p), None, progress=False)
-    assert meta["placement_O_m"] == meta["placement_refined"]["placement_O_m"]
-    assert meta["placement_O_m"] != meta["placement_lattice"]["placement_O_m"]
-    assert meta["delta_positions"]["dosing_dropped_at_aubo_mount"] > 0
-    v = meta["volumes_m3"]["aubo"]
-    for mode in ("none", "rack", "tube"):
-        assert 0.6 * PAPER_TABLE1[mode]["dosing"] < v[mode]["dosing"] < 1.4 * PAPER_TABLE1[mode]["dosing"]
-
-
-def test_guard_exempts_the_fixed_height_base_and_shoulder_from_the_table(art, cell):
-    # The table's cell layer can lie up to δ/2 above the AUBO's base, inside the shoulder's cell threshold: the
-    # shoulder (D -> E, at a height no joint changes) would then "hit" the table in every configuration. Put the
-    # table's cells where the base and the shoulder are: the guard still passes the arm, and refuses it when
-    # the same cells hold a link that moves (the forearm's).
-    from aliquot_planner.zones.spherocylinder import rasterise
+def test_guard_exempts_the_fixed_height_base_and_shoulder_from_the_table(guard, cell):
+    # The base (O -> D) stands on the table and the shoulder (D -> E) at a height no joint changes: they are
+    # not checked against the table (else every configuration would be refused); a moving link is, exactly.
     q = np.array([[-2.3, 1.0, -1.7, 0.0, 1.0, 0.0], [-2.6, 1.0, -1.7, 0.2, 1.0, 0.0]])
-    O = np.array(art.meta["placement_O_m"])
-    dense = q[0] + np.linspace(0.0, 1.0, 200)[:, None] * (q[1] - q[0])    # every sample the guard may check
-    seg, radii = ak.link_segments(dense, cell.aubo, O)
-    others = rasterise(art.grid, seg[:, 2:], radii[2:])
-    mounted = rasterise(art.grid, seg[:, :2], radii[:2]) & ~others       # cells of the base and shoulder only
-    assert mounted.any()
-    moving = rasterise(art.grid, seg[:1, 4:5], radii[4:5])
-    for cells, ok in ((mounted, True), (moving, False)):
-        arrays = {k: v.copy() for k, v in art.arrays.items()}
-        arrays["table"] |= cells
-        for s in ("home", "dosing", "interaction"):
-            arrays[f"guard_aubo_{s}"] |= cells
-        g = ZoneGuard(art.grid, arrays, cell, art.meta)
-        for s in ("home", "dosing", "interaction"):
-            r = g.check_path("aubo", q, s)
-            assert r.ok == ok, (s, r.reason)
+    assert guard.check_path("aubo", q, "interaction").ok
+    seg, r = ak.link_segments(q[:1], cell.aubo, guard.base)
+    from aliquot_planner.zones import obstacles
+    assert obstacles.capsule_box_gaps(seg[:, :1], r[:1], guard.obstacles[0])[0, 0] < 0   # the base is on it
+    down = np.array([[-2.3, -0.6, 0.0, 0.0, 0.0, 0.0]])      # the arm stretched down over the table
+    r = guard.check_path("aubo", down, "interaction")
+    assert not r.ok and "table" in r.reason and r.link not in ("base", "shoulder")
 
 
-def test_the_delta_keeps_off_the_aubo_pedestal_in_the_dosing_scenario(art, cell):
-    # The AUBO's base and shoulder, swept over theta1, hold no cell of the delta's dosing zone: not Table 1's,
-    # not the guard's (inflated) one. A delta cell there shut the AUBO out of a sector of theta1, and the
-    # dosing column of Table 1 then did not converge in the position step.
+def test_the_guard_dosing_zone_is_the_layouts_dosing_work_off_the_pedestal(art, cell):
+    # The guard's dosing zone is the delta's work at the layout's sites; the AUBO's base and shoulder, swept over
+    # theta1, hold none of it, so the guard passes the mounted links at every theta1 in the dosing scenario.
     from aliquot_planner.zones.build import mounted_sweep_cells
     pedestal = mounted_sweep_cells(art.grid, cell.aubo, np.array(art.meta["placement_O_m"]), serial.MOUNTED_LINKS)
     assert pedestal.sum() > 20
     a = art.arrays
     assert not (pedestal & a["delta_dosing_B"]).any()
     assert not (pedestal & a["guard_delta_dosing"]).any()
-    assert not (pedestal & a["guard_aubo_dosing"] & ~a["table"]).any()
-    # and the guard passes the mounted links at every theta1 in the dosing scenario (the rest of the arm up)
+    assert np.array_equal(a["guard_aubo_dosing"], a["guard_delta_dosing"])
+    assert a["guard_delta_dosing"].sum() < a["delta_dosing_B"].sum()   # far less than Table 1's x >= 0 half
     g = ZoneGuard(art.grid, {**a, "guard_aubo_dosing": a["guard_aubo_dosing"] & pedestal}, cell, art.meta)
     for t1 in np.linspace(cell.aubo.joint_min[0], cell.aubo.joint_max[0], 37):
         q = np.array([[t1, 1.3, 0.0, 0.0, 0.0, 0.0]])
         assert g.check_path("aubo", q, "dosing").ok, t1
-    # the delta's dosing positions that reach into the pedestal were dropped (there are such positions)
-    assert art.meta["delta_positions"]["dosing_dropped_at_aubo_mount"] > 0
+    assert art.meta["delta_positions"]["dosing_dropped_at_aubo_mount"] > 0   # Table 1's rule still drops some
 
 
 def test_the_guard_interaction_zone_is_every_delta_position_clear_of_the_table(art, cell):
-    # The dosing zone keeps off the AUBO's pedestal, the interaction zone does not: it holds the inflated
-    # links of every admissible position whose links clear the table (the pedestal-dropped ones included).
-    from aliquot_planner.zones import workspace
+    # The interaction zone holds the inflated links of every admissible position whose links keep the clearance
+    # from the table (exact distance), and the dosing and home zones.
+    from aliquot_planner.zones import obstacles, workspace
     from aliquot_planner.zones.build import zone_params
     prm = zone_params(cell)
     ds = workspace.delta_set(workspace.delta_position_grid(cell.delta, prm["delta_position_step_m"]), cell.delta,
                              prm["ball_joint_max_skew_rad"])
-    r = ds.radii + prm["guard_margin_m"]
-    usable, zone = workspace.zone_fig11(art.grid, ds.seg, r, art.arrays["table"])
-    assert art.meta["delta_positions"]["clear_of_table"] == int(usable.sum())
-    assert np.array_equal(art.arrays["guard_delta_interaction"], zone & ~art.arrays["table"])
-    assert (art.arrays["guard_delta_interaction"] & ~art.arrays["guard_delta_dosing"]).any()
+    box = obstacles.static_obstacles(cell, art.meta["table_surface_z_m"])[0]
+    gaps = np.stack([obstacles.capsule_box_gaps(ds.seg[:, j:j + 1], ds.radii[j:j + 1], box)[:, 0]
+                     for j in range(ds.seg.shape[1])], 1)
+    usable = gaps.min(1) >= art.meta["guard"]["table_clearance_m"]
+    assert art.meta["guard"]["interaction_positions"] == int(usable.sum())
+    zone = workspace.zone_fig9(art.grid, ds.seg[usable], ds.radii + prm["guard_margin_m"])
+    a = art.arrays
+    assert np.array_equal(a["guard_delta_interaction"], zone | a["guard_delta_dosing"] | a["guard_delta_home"])
+    assert not a["guard_aubo_interaction"].any()

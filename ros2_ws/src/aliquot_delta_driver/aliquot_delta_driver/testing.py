@@ -89,19 +89,19 @@ def find_test_poses(guard, cell, scenario: str = "dosing"):
 
     g = cell.delta
     q_in = q_out = None
-    for x in (0.15, 0.20, 0.10, 0.25, 0.05):
-        for z in (-0.80, -0.75, -0.85, -0.70, -0.90):
-            for y in (0.0, 0.05, -0.05, 0.10, -0.10):
-                th, ok = dk.ik(np.array([x, y, z]), g)
-                if not ok or not dk.within_limits(th, g):
-                    continue
-                box = th + 0.03 * np.array([[0, 0, 0], [1, 1, 1], [-1, -1, -1], [1, -1, 0], [0, 1, -1]])
-                if guard.check_path("delta", box, scenario).ok:
-                    q_in = th
-                    break
-            if q_in is not None:
-                break
-        if q_in is not None:
+    # the dosing zone is the delta's work at the layout's sites (zones/dosing_work.py): try those first
+    lay = cell.section("layout")
+    sites = [np.asarray(lay[k], float) + [0.0, 0.0, g.tool_length] for k in ("new_tips_m", "used_tips_m",
+                                                                           "small_tubes_m") if k in lay]
+    grid = [np.array([x, y, z]) for x in (0.15, 0.20, 0.10, 0.25, 0.05) for z in (-0.80, -0.75, -0.85, -0.70, -0.90)
+            for y in (0.0, 0.05, -0.05, 0.10, -0.10)]
+    for p in [*sites, *grid]:
+        th, ok = dk.ik(p, g)
+        if not ok or not dk.within_limits(th, g):
+            continue
+        box = th + 0.03 * np.array([[0, 0, 0], [1, 1, 1], [-1, -1, -1], [1, -1, 0], [0, 1, -1]])
+        if guard.check_path("delta", box, scenario).ok:
+            q_in = th
             break
     for x in (-0.25, -0.30, -0.20, -0.35):
         for z in (-0.80, -0.85, -0.75):

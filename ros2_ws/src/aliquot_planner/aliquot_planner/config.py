@@ -14,8 +14,11 @@ from typing import Any
 
 import yaml
 
-#: Sections of cell.yaml whose values change the zones; their hash is the artifact's `config_sha256`.
-ZONE_SECTIONS = ("delta", "aubo", "table", "zones")
+#: Sections of cell.yaml whose values change the zones; their hash is the artifact's `config_sha256`. The
+#: layout is among them since the guard's dosing zone is the delta's work at the layout's sites.
+ZONE_SECTIONS = ("delta", "aubo", "table", "zones", "layout")
+#: Keys of `timing:` that shape the dosing zone too (the descents at the dosing sites, zones/dosing_work.py).
+ZONE_TIMING_KEYS = ("tip_descent_m", "small_tube_descent_m")
 
 DELTA_LINKS = ("upper_arm", "rod", "platform", "tool")
 AUBO_LINKS = ("base", "shoulder", "upper_arm", "elbow", "forearm", "wrist1", "wrist2", "flange")
@@ -51,8 +54,8 @@ class DeltaGeometry:
     d: float = 0.400
     e: float = 0.960
     h: float = 0.080
-    joint_min: float = -0.698
-    joint_max: float = 1.658
+    joint_min: float = -1.0
+    joint_max: float = 1.9
     tool_length: float = 0.150
     link_radius: dict[str, float] = field(
         default_factory=lambda: {"upper_arm": 0.045, "rod": 0.020, "platform": 0.065, "tool": 0.035}
@@ -119,9 +122,17 @@ class CellConfig:
         return dict(self.raw.get(name) or {})
 
 
+def zone_inputs(raw: dict[str, Any]) -> dict[str, Any]:
+    """The part of a cell config mapping that the zones are built from (ZONE_SECTIONS, ZONE_TIMING_KEYS)."""
+    subset = {k: raw.get(k) for k in ZONE_SECTIONS}
+    timing = raw.get("timing") or {}
+    subset["timing"] = {k: timing[k] for k in ZONE_TIMING_KEYS if k in timing}
+    return subset
+
+
 def geometry_sha256(raw: dict[str, Any]) -> str:
     """sha256 of the canonical JSON of the zone-relevant sections of a cell config mapping."""
-    subset = {k: raw.get(k) for k in ZONE_SECTIONS}
+    subset = zone_inputs(raw)
     blob = json.dumps(subset, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(blob.encode()).hexdigest()
 

@@ -8,15 +8,16 @@ from __future__ import annotations
 import math
 import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from aliquot_planner.config import AuboGeometry, CellConfig
+from aliquot_planner.config import AuboGeometry, CellConfig, zone_inputs
 from aliquot_planner.kinematics import aubo as aubo_kin
 from aliquot_planner.kinematics import delta as dk
-from aliquot_planner.zones import artifact, extremes, placement, serial, workspace
+from aliquot_planner.zones import artifact, dosing_work, extremes, obstacles, placement, serial, workspace
 from aliquot_planner.zones import reach as cell_search
 from aliquot_planner.zones.grid import Grid, cell_of
 from aliquot_planner.zones.progress import Progress
@@ -42,15 +43,16 @@ def zone_params(cell: CellConfig, delta_m: float | None = None) -> dict[str, Any
         "delta_m": float(delta_m if delta_m is not None else z.get("delta_m", 0.05)),
         "delta_position_step_m": float(z.get("delta_position_step_m", 0.025)),
         "aubo_joint_step_rad": float(z.get("aubo_joint_step_rad", math.radians(15))),
-        "aubo_tube_step_rad": float(z.get("aubo_tube_step_rad", math.radians(7.5))),
-        "aubo_rack_step_rad": float(z.get("aubo_rack_step_rad", math.radians(3))),
+        "aubo_tube_step_rad": float(z.get("aubo_tube_step_rad", math.radians(15))),
+        "aubo_rack_step_rad": float(z.get("aubo_rack_step_rad", math.radians(5))),
         "aubo_redundancy_step_rad": float(z.get("aubo_redundancy_step_rad", math.radians(20))),
         "aubo_redundancy_coarse_factor": int(z.get("aubo_redundancy_coarse_factor", 3)),
-        "aubo_rack_cone_ring": int(z.get("aubo_rack_cone_ring", 0)),
+        "aubo_rack_cone_ring": int(z.get("aubo_rack_cone_ring", 8)),
         "placement": str(z.get("placement", "refined")),
         "aubo_workspace_membership": str(z.get("aubo_workspace_membership", "touch")),
         "home_tolerance_m": float(z.get("home_tolerance_m", 0.01)),
         "guard_margin_m": float(z.get("guard_margin_m", 0.02)),
+        "dosing_work_tolerance_m": float(z.get("dosing_work_tolerance_m", 0.02)),
         "delta_keep_off_aubo_links": int(z.get("delta_keep_off_aubo_links", serial.MOUNTED_LINKS)),
         "ball_joint_max_skew_rad": d.get("ball_joint_max_skew_rad"),
         "threads": int(z.get("threads", 2)),
@@ -78,32 +80,14 @@ def zone_params(cell: CellConfig, delta_m: float | None = None) -> dict[str, Any
 def table_cells(grid: Grid, cell: CellConfig, z_surface: float) -> np.ndarray:
     """Cells (Eq. 18) of the table's top surface: the rectangle of `table:` at height z_surface [m]."""
     t = cell.section("table")
-    sx, sy = float(t.get("size_x_m", 1.5)), float(t.get("size_y_m", 1.1))
-    cx, cy = (float(v) for v in t.get("centre_xy_m", [0.0, 0.0]))
+    sx, sy = float(t["size_x_m"]), float(t["size_y_m"])
+    cx, cy = (float(v) for v in t["centre_xy_m"])
     lo = cell_of(np.array([cx - sx / 2, cy - sy / 2, z_surface]), grid.delta)
     hi = cell_of(np.array([cx + sx / 2, cy + sy / 2, z_surface]), grid.delta)
     xs, ys = np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1)
     X, Y = np.meshgrid(xs, ys, indexing="ij")
     cells = np.stack([X.ravel(), Y.ravel(), np.full(X.size, lo[2])], -1)
     return grid.from_cells(cells)
-
-
-def lattice_link_margin(ds: workspace.DeltaSet, cell: CellConfig, step: float, n: int = 4000,
-                        seed: int = 0) -> float:
-    """How far [m] any link axis point moves when the platform moves to a corner of its lattice cube (±step/2).
-
-    Reported in zones.json (lattice_link_motion_m, ×1.25): the worst case, near the workspace's rim, is far
-    larger than the typical motion, so the guard inflates the links by the configured guard_margin_m instead.
-    """
-    rng = np.random.default_rng(seed)
-    idx = rng.choice(len(ds.p), min(n, len(ds.p)), replace=False)
-    corners = np.stack(np.meshgrid(*[[-0.5, 0.5]] * 3, indexing="ij"), -1).reshape(-1, 3) * step
-    p2 = (ds.p[idx, None, :] + corners[None]).reshape(-1, 3)
-    th2, ok = dk.ik(p2, cell.delta)
-    seg2, _ = dk.link_segments(th2, p2, cell.delta)
-    seg1 = np.repeat(ds.seg[idx], len(corners), axis=0)
-    d = np.linalg.norm(seg2 - seg1, axis=-1).max(axis=(-1, -2))
-    return float(1.25 * np.nanmax(np.where(ok, d, np.nan)))
 
 
 def _concurrently(threads: int, *calls: tuple) -> list:
@@ -131,6 +115,61 @@ def mounted_sweep_cells(grid: Grid, g: AuboGeometry, O: np.ndarray, n_links: int
     q[:, 0] = np.linspace(g.joint_min[0], g.joint_max[0], len(q))
     seg, r = aubo_kin.link_segments(q, g, O)
     return rasterise(grid, seg[:, :n_links], r[:n_links])
+
+
+def home_links(cell: CellConfig, P_h: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Link axes (N, 13, 2, 3) and radii of the delta at P_h and the 26 positions ±tol [m] about it (those it
+    can reach: at the top of the axis the tolerance is kept below P_h only)."""
+    off = np.stack(np.meshgrid(*[np.array([-tol, 0.0, tol])] * 3, indexing="ij"), -1).reshape(-1, 3)
+    home_p = P_h + off
+    th, ok = dk.ik(home_p, cell.delta)
+    ok &= dk.within_limits(th, cell.delta)
+    return dk.link_segments(th[ok], home_p[ok], cell.delta)
+
+
+@dataclass
+class GuardZones:
+    """The guard's arrays (scenarios.GUARD_ZONES) and what zones.json says of them."""
+
+    arrays: dict[str, np.ndarray]
+    meta: dict[str, Any]
+
+
+def guard_zones(cell: CellConfig, prm: dict[str, Any], ds: workspace.DeltaSet, P_h: np.ndarray, O: np.ndarray,
+                table_z: float, grid: Grid) -> GuardZones:
+    """The zones ZoneGuard enforces, on the artifact's grid:
+
+    * interaction: every admissible delta position whose links keep table.clearance_m from the table
+      (exact capsule-to-box distance), links inflated by guard_margin_m so that positions between the
+      lattice points are covered; with the dosing and home zones in it, so a switch to interaction never
+      strands the delta;
+    * dosing: the work safety zone of the delta's actual dosing positions and paths (dosing_work.py);
+    * home: P_h's links inflated by the servo tolerance.
+    The delta keeps in and the AUBO keeps out of the same array. The table and the fixtures are no cells
+    here: the guard checks them exactly (obstacles.py), both robots."""
+    box = obstacles.static_obstacles(cell, table_z)[0]
+    clearance = obstacles.table_clearance(cell)
+    eps = prm["guard_margin_m"]
+    gaps = obstacles.capsule_box_gaps(ds.seg.reshape(-1, *ds.seg.shape[2:])[:, None], np.zeros(1), box)
+    gaps = gaps.reshape(len(ds.p), -1) - ds.radii[None, :]
+    usable = gaps.min(axis=1) >= clearance
+    tol = prm["home_tolerance_m"]
+    hseg, hr = home_links(cell, P_h, tol)
+    home = rasterise(grid, hseg, hr + tol)
+    keep_off = mounted_sweep_cells(grid, cell.aubo, O, prm["delta_keep_off_aubo_links"])
+    home_tip = P_h - np.array([0.0, 0.0, cell.delta.tool_length])
+    dosing, n_work = dosing_work.dosing_work_zone(grid, cell, home_tip, prm["dosing_work_tolerance_m"], box,
+                                                  clearance, keep_off, prm["ball_joint_max_skew_rad"])
+    interaction = workspace.zone_fig9(grid, ds.seg[usable], ds.radii + eps) | dosing | home
+    arrays = {"guard_delta_home": home, "guard_delta_dosing": dosing, "guard_delta_interaction": interaction,
+              "guard_aubo_home": home.copy(), "guard_aubo_dosing": dosing.copy(),
+              "guard_aubo_interaction": grid.empty()}
+    meta = {"table_clearance_m": clearance,
+            "dosing_work_tolerance_m": prm["dosing_work_tolerance_m"], "dosing_work_samples": n_work,
+            "dosing_work_paths": [name for name, _ in dosing_work.dosing_paths(cell, home_tip)],
+            "interaction_positions": int(usable.sum()),
+            "volumes_m3": {k: grid.volume_m3(v) for k, v in arrays.items()}}
+    return GuardZones(arrays, meta)
 
 
 def _aubo_reach_bound(cell: CellConfig) -> float:
@@ -192,8 +231,8 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     D = O + np.array([0.0, 0.0, cell.aubo.L0])
     reach = _aubo_reach_bound(cell) + delta
     t = cell.section("table")
-    half = np.array([float(t.get("size_x_m", 1.5)), float(t.get("size_y_m", 1.1)), 0.0]) / 2
-    c = np.array([*(float(v) for v in t.get("centre_xy_m", [0, 0])), O[2]])
+    half = np.array([float(t["size_x_m"]), float(t["size_y_m"]), 0.0]) / 2
+    c = np.array([*(float(v) for v in t["centre_xy_m"]), O[2]])
     pmin = np.minimum.reduce([seg_lo, D - reach, c - half])
     pmax = np.maximum.reduce([seg_hi, D + reach, c + half])
     grid = Grid.covering(pmin, pmax, delta, pad_cells=2)
@@ -218,14 +257,7 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
         delta_B = delta_dosing_B | rest_B | workspace.zone_fig9(grid, ds.seg[dropped], ds.radii)
         bar.update()
         tol = prm["home_tolerance_m"]
-        off = np.stack(np.meshgrid(*[np.array([-tol, 0.0, tol])] * 3, indexing="ij"), -1).reshape(-1, 3)
-        home_p = P_h + off
-        th, ok = dk.ik(home_p, cell.delta)
-        if not np.all(ok & dk.within_limits(th, cell.delta)):
-            # the top of the axis: keep the tolerance below P_h only
-            home_p = home_p[ok & dk.within_limits(th, cell.delta)]
-            th = th[ok & dk.within_limits(th, cell.delta)]
-        hseg, hr = dk.link_segments(th, home_p, cell.delta)
+        hseg, hr = home_links(cell, P_h, tol)
         delta_home_B = rasterise(grid, hseg, hr + tol)
         bar.update()
     timings["delta_zones_s"] = time.perf_counter() - t0
@@ -234,23 +266,9 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
     table_z = float(O[2] if table_z is None else table_z)
     table = table_cells(grid, cell, table_z)
 
-    # the guard's delta zones: positions whose links clear the table (Fig. 11 with C = table), each link
-    # inflated by eps so that every position between lattice points is covered too
+    # the guard's zones (the table checked exactly by the guard, the dosing zone from the layout's work)
     t0 = time.perf_counter()
-    eps = prm["guard_margin_m"]
-    lattice_margin = lattice_link_margin(ds, cell, prm["delta_position_step_m"])
-    usable = np.zeros(len(ds.p), bool)
-    # the dosing positions keep their inflated links off the AUBO's pedestal too: the AUBO's shoulder, where
-    # no joint but θ1 can move it, is then never refused in the dosing scenario
-    (guard_dos, guard_delta_dosing), (usable[~dos], guard_delta_rest) = _concurrently(
-        prm["threads"], (workspace.zone_fig11, grid, ds.seg[dos], ds.radii + eps, table | keep_off),
-        (workspace.zone_fig11, grid, ds.seg[~dos], ds.radii + eps, table))
-    usable[dos] = guard_dos
-    # the interaction zone is every position clear of the table: those dropped for the pedestal alone return
-    near_pedestal = np.flatnonzero(dos)[~guard_dos]
-    usable[near_pedestal], guard_delta_near = workspace.zone_fig11(grid, ds.seg[near_pedestal], ds.radii + eps,
-                                                                   table)
-    guard_delta_all = guard_delta_dosing | guard_delta_rest | guard_delta_near
+    gz = guard_zones(cell, prm, ds, P_h, O, table_z, grid)
     timings["guard_zones_s"] = time.perf_counter() - t0
 
     # 4.5 the AUBO given (delta zone ∪ table), every mode and context in one pass
@@ -314,18 +332,13 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
         "delta_W": delta_W, "delta_B": delta_B, "delta_dosing_W": delta_dosing_W,
         "delta_dosing_B": delta_dosing_B, "delta_home_B": delta_home_B, "table": table,
         "aubo_W_bits": W_bits, "aubo_B_bits": B_bits,
-        # what the guard looks up (scenarios.GUARD_ZONES)
-        "guard_delta_home": delta_home_B & ~table,
-        "guard_delta_dosing": guard_delta_dosing & ~table,
-        "guard_delta_interaction": guard_delta_all & ~table,
-        "guard_aubo_home": delta_home_B | table,
-        "guard_aubo_dosing": (guard_delta_dosing & ~table) | table,
-        "guard_aubo_interaction": table.copy(),
+        **gz.arrays,
     }
     timings["total_s"] = time.perf_counter() - t_all
     meta = {
         "schema": "aliquot/Zones/1",
         "config_sha256": cell.sha256,
+        "config_inputs": zone_inputs(cell.raw),
         "code_sha256": artifact.build_code_sha256(),
         "config_path": str(cell.path) if cell.path else None,
         "delta_m": delta,
@@ -350,12 +363,12 @@ def build(cell: CellConfig, out_dir: str | Path | None = None, delta_m: float | 
                               "aubo_x_range_at_O0_m": [float(xr_ref[0]), float(xr_ref[1])]},
         "delta_extremes_m": {"x_max": ex.x_max, "z_at_x_max": ex.z_at_x_max, "z_top": ex.z_top,
                              "z_widest_low": ex.z_widest_low},
-        "guard_link_margin_m": eps,
-        "lattice_link_motion_m": lattice_margin,
-        "delta_positions": {"lattice": int(len(A)), "admissible": int(len(ds.p)), "clear_of_table": int(usable.sum()),
+        "guard_link_margin_m": prm["guard_margin_m"],
+        "guard": gz.meta,
+        "delta_positions": {"lattice": int(len(A)), "admissible": int(len(ds.p)),
                             "dosing": int(dos.sum()),
                             "dosing_dropped_at_aubo_mount": int(dropped.sum()),
-                            "home_samples": int(len(home_p))},
+                            "home_samples": int(len(hseg))},
         "timings_s": timings,
         "paper": {"table1_m3": PAPER_TABLE1, "reduction_pct": PAPER_REDUCTION_PCT,
                   "placement_O_m": list(PAPER_PLACEMENT_O_M), "home_m": list(PAPER_HOME_M)},

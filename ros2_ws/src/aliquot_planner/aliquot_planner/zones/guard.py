@@ -3,14 +3,16 @@
 Zone semantics (per scenario; arrays of zones.npz, all over the artifact's grid, frame `cell`):
 * delta, keep-IN: every spherocylinder cell (Eqs. 19-22) of every link of every sample must lie inside
   the scenario's zone — home: the cells of P_h's links inflated by the servo tolerance (zones.home_tolerance_m);
-  dosing: the work safety zone of the x ≥ 0 workspace clear of the AUBO's pedestal; interaction: the whole
-  work safety zone of the delta.
-  The table's cells are removed from all three.
-* AUBO, keep-OUT: no spherocylinder cell of any link of any sample may lie in C_s — home: delta home zone ∪
-  table; dosing: delta dosing zone ∪ table; interaction: the table only (safety there comes from sequencing,
-  DESIGN.md). The base O→D and shoulder D→E links stand on the table at fixed heights and are exempt from the
-  table. When carrying, every sample must also meet the orientation limit: Eq. 16 ('rack', α ≤ δα) or Eq. 17
-  ('tube', |α - π/2| ≤ δβ).
+  dosing: the work safety zone of the delta's dosing work at the layout's sites (zones/dosing_work.py);
+  interaction: the work safety zone of every position clear of the table.
+* AUBO, keep-OUT: no spherocylinder cell of any link of any sample, its payload's included (the gripper, and
+  the tube or rack it carries: kinematics/payload.py), may lie in the scenario's delta zone — home: the delta's
+  home zone; dosing: its dosing work zone; interaction: none (the drivers keep the robots apart there,
+  DESIGN.md). When carrying, every sample must also meet the orientation limit: Eq. 16 ('rack', α ≤ δα) or
+  Eq. 17 ('tube', |α - π/2| ≤ δβ).
+* Both robots, the table and the fixtures (zones/obstacles.py): every link keeps table.clearance_m from them,
+  by the exact distance from its capsule to the box, in every scenario. The AUBO's base O→D and shoulder D→E
+  stand on the table at heights no joint changes and are exempt.
 A path (M, n_joints) [rad] is interpolated linearly in joint space so that no link point moves more than δ/2
 between checked samples; NaN/inf, wrong shapes and joint-limit violations are refused before any geometry.
 """
@@ -22,10 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from aliquot_planner.config import CellConfig
+from aliquot_planner.config import CellConfig, zone_inputs
 from aliquot_planner.kinematics import aubo as ak
 from aliquot_planner.kinematics import delta as dk
+from aliquot_planner.kinematics import payload as pl
 from aliquot_planner.zones import artifact as art
+from aliquot_planner.zones import obstacles
 from aliquot_planner.zones._jit import njit
 from aliquot_planner.zones.artifact import ZoneArtifactError
 from aliquot_planner.zones.grid import Grid
@@ -241,7 +245,13 @@ class ZoneGuard:
         self.grid = grid
         self.cell = cell
         self.meta = meta
-        self.base = np.asarray(meta["placement_O_m"], float)
+        try:
+            self.base = np.asarray(meta["placement_O_m"], float)
+            table_z = float(meta["table_surface_z_m"])
+            self.clearance_m = float(meta["guard"]["table_clearance_m"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ZoneArtifactError(f"zones.json lacks or garbles {exc}; rebuild the artifact") from exc
+        self.obstacles = obstacles.static_obstacles(cell, table_z)
         self._zones = {}
         for key, (name, mode) in GUARD_ZONES.items():
             if name not in zones:
@@ -249,8 +259,7 @@ class ZoneGuard:
             self._zones[key] = (np.ascontiguousarray(zones[name], dtype=np.bool_).reshape(-1), mode == "in")
         # the AUBO's base and shoulder links stand on the table at heights no joint changes (O to D vertical,
         # D to E horizontal L0 above the table): check them against the delta's zone only (serial.MOUNTED_LINKS)
-        self._aubo_base_zone = {s: np.ascontiguousarray(zones[f"guard_aubo_{s}"] & ~zones["table"]).reshape(-1)
-                                for s in SCENARIOS}
+        self._aubo_base_zone = {s: np.ascontiguousarray(zones[f"guard_aubo_{s}"]).reshape(-1) for s in SCENARIOS}
         # distance-to-violation fields: most links are cleared by a few lookups (_check_fast)
         self.fast = True
         self._clear = {k: clearance_field(z.reshape(grid.shape), kin, grid.delta)
@@ -260,7 +269,8 @@ class ZoneGuard:
         self._lo = np.asarray(grid.lo, np.int64)
         self._shape = np.asarray(grid.shape, np.int64)
         self.delta_radii = dk.link_segments(np.zeros(3), np.array([0.0, 0.0, -1.0]), cell.delta)[1]
-        self.aubo_radii = np.array([cell.aubo.link_radius[k] for k in ak.LINK_NAMES], float)
+        self.aubo_radii = {c: pl.all_segments(np.zeros(6), cell.aubo, self.base, c)[1] for c in pl.CARRYING}
+        self.aubo_names = {c: pl.all_segments(np.zeros(6), cell.aubo, self.base, c)[2] for c in pl.CARRYING}
         self.step_m = grid.delta / 2.0
         self._warm_up()
 
@@ -281,36 +291,37 @@ class ZoneGuard:
     @classmethod
     def load(cls, artifact_dir: str | Path, cell: CellConfig) -> ZoneGuard:
         """Load an artifact built from this cell config (ZoneArtifactError when missing or stale)."""
-        a = art.load(artifact_dir, expect_sha256=cell.sha256)
+        a = art.load(artifact_dir, expect_sha256=cell.sha256, expect_inputs=zone_inputs(cell.raw))
         return cls(a.grid, a.arrays, cell, a.meta)
 
     # ------------------------------------------------------------------------------------------------
-    def _segments(self, robot: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _segments(self, robot: str, q: np.ndarray, carrying: str = "none") -> tuple[np.ndarray, np.ndarray]:
         if robot == "delta":
             p, ok = dk.fk(q, self.cell.delta)
             seg, _ = dk.link_segments(q, p, self.cell.delta)
             return seg, ok
-        seg, _ = ak.link_segments(q, self.cell.aubo, self.base)
+        seg, _, _ = pl.all_segments(q, self.cell.aubo, self.base, carrying)
         return seg, np.ones(len(q), bool)
 
-    def _radii(self, robot: str) -> np.ndarray:
-        return self.delta_radii if robot == "delta" else self.aubo_radii
+    def _radii(self, robot: str, carrying: str = "none") -> np.ndarray:
+        return self.delta_radii if robot == "delta" else self.aubo_radii[carrying]
 
-    def _travel(self, robot: str, seg: np.ndarray) -> np.ndarray:
+    def _travel(self, robot: str, seg: np.ndarray, carrying: str = "none") -> np.ndarray:
         """Bound [m] on how far any point of any link moves between consecutive samples (K-1,)."""
-        return _travel_kernel(np.ascontiguousarray(seg), self._radii(robot))
+        return _travel_kernel(np.ascontiguousarray(seg), self._radii(robot, carrying))
 
-    def _densify(self, robot: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _densify(self, robot: str, q: np.ndarray,
+                 carrying: str = "none") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Samples (K, n), their parameter along q_path (K,), link axes and assembly flags, such that no link
         point moves more than δ/2 between consecutive samples: long steps are subdivided (linearly in joint
         space), and runs of short steps are thinned to the samples that keep that bound (first and last kept).
         """
         q_s, prm = q, np.arange(len(q), dtype=float)
-        seg, ok = self._segments(robot, q_s)
+        seg, ok = self._segments(robot, q_s, carrying)
         for _ in range(6):
             if len(q_s) < 2:
                 return q_s, prm, seg, ok
-            travel = self._travel(robot, seg)
+            travel = self._travel(robot, seg, carrying)
             if np.all(travel <= self.step_m):
                 break
             n_sub = np.maximum(np.ceil(np.minimum(travel / self.step_m, MAX_SAMPLES)).astype(int), 1)
@@ -320,9 +331,9 @@ class ZoneGuard:
             idx = np.repeat(np.arange(len(q_s) - 1), n_sub)
             q_s = np.vstack([q_s[idx] + fr[:, None] * (q_s[idx + 1] - q_s[idx]), q_s[-1:]])
             prm = np.concatenate([prm[idx] + fr * (prm[idx + 1] - prm[idx]), prm[-1:]])
-            seg, ok = self._segments(robot, q_s)
+            seg, ok = self._segments(robot, q_s, carrying)
         else:
-            travel = self._travel(robot, seg)
+            travel = self._travel(robot, seg, carrying)
             if not np.all(travel <= self.step_m):
                 raise ValueError("path could not be sampled finer than δ/2 (joint motion too irregular)")
         keep = _thin(travel, self.step_m)
@@ -335,9 +346,11 @@ class ZoneGuard:
         if scenario not in SCENARIOS:
             return GuardResult(False, f"unknown scenario {scenario!r}; expected one of {SCENARIOS}")
         if carrying not in CARRYING and carrying != "none":
-            return GuardResult(False, f"unknown carrying {carrying!r}; expected None, 'rack' or 'tube'")
+            return GuardResult(False, f"unknown carrying {carrying!r}; expected None, 'none', 'rack' or 'tube'")
         if robot == "delta" and carrying not in (None, "none"):
             return GuardResult(False, "the delta carries nothing that has an orientation limit")
+        carrying = None if carrying == "none" else carrying
+        load = "none" if carrying is None else carrying
         n = 3 if robot == "delta" else 6
         try:
             q = np.array(q_path, dtype=float)
@@ -357,7 +370,7 @@ class ZoneGuard:
             i = int(np.flatnonzero(~lim)[0])
             return GuardResult(False, f"joint limit violated at sample {i}", sample_index=i, path_param=float(i))
         try:
-            qs, prm, seg, ok = self._densify(robot, q)
+            qs, prm, seg, ok = self._densify(robot, q, load)
         except ValueError as exc:
             return GuardResult(False, str(exc))
         if robot == "delta":
@@ -385,8 +398,8 @@ class ZoneGuard:
             return GuardResult(False, "joint limit violated between samples", sample_index=i,
                                path_param=float(prm[i]), n_samples=len(qs))
         zone, keep_in = self._zones[(robot, scenario)]
-        radii = self._radii(robot)
-        names = dk.LINK_NAMES if robot == "delta" else ak.LINK_NAMES
+        radii = self._radii(robot, load)
+        names = dk.LINK_NAMES if robot == "delta" else self.aubo_names[load]
         seg = np.ascontiguousarray(seg)
         d, lo, sh = self.grid.delta, self._lo, self._shape
         if self.fast:
@@ -410,4 +423,12 @@ class ZoneGuard:
             return GuardResult(False, f"{robot} link {names[j]} {what} the {scenario} zone at cell ({ix}, {iy}, {iz})",
                                sample_index=int(i), link=names[j], cell=(int(ix), int(iy), int(iz)),
                                path_param=float(prm[i]), n_samples=len(qs), margin_m=0.0)
+        # the table and the fixtures, by exact distance (the AUBO's mounted links stand on the table)
+        m = MOUNTED_LINKS if robot == "aubo" else 0
+        hit = obstacles.first_violation(seg[:, m:], radii[m:], self.obstacles, self.clearance_m)
+        if hit is not None:
+            i, j, box, gap = hit
+            return GuardResult(False, f"{robot} link {names[j + m]} comes {gap * 1e3:.1f} mm from the {box} "
+                               f"(clearance {self.clearance_m * 1e3:.0f} mm)", sample_index=i, link=names[j + m],
+                               path_param=float(prm[i]), n_samples=len(qs), margin_m=gap - self.clearance_m)
         return GuardResult(True, "ok", n_samples=len(qs))
