@@ -30,9 +30,7 @@ sequencer:
     aubo_photo_turn_rad: 0.075    # the tube is turned by +-4.3 deg about its axis for the camera (0.3 s)
     aubo_photo_turn_speed_radps: 1.0
     aubo_base_m: [-0.25, 0.0, -1.13]   # AUBO base O (Section 5); zones.json's placement wins when present
-    tube_length_m: 0.10           # 13 x 100 mm blood-collection tubes
-    gripper_offset_m: 0.10        # tube axis to the AUBO flange centre P along the (horizontal) flange normal
-    grip_below_mouth_m: 0.05      # the gripper holds the tube this far below its mouth
+    # the tube's length and the gripper's offsets come from config/cell.yaml aubo.payload (one place)
     # Grip turns [rad]: the flange normal (flange -> tube) points radially from the AUBO base axis, turned by
     # these about the tube axis at each site; routes turn linearly between them.
     grip_turn_line_rad: -0.3      # least link clearance to the delta along the line: 23 mm (plan check)
@@ -43,5 +41,9 @@ sequencer:
                                   # [real s]; measured in the emulated cell: +0.09..0.14 s per delta motion
                                   # (driver validation + ZoneGuard before the start, servo settle at the end)
     dosing_waits_for_aubo: false
-    use_dosing_scenario: false    # false: the cycle runs in `interaction` where it would switch to `dosing`
-                                  # (the current dosing zone covers the AUBO's shoulder at the racks)  # the delta leaves the line for the dosing zone only after the AUBO left it
+    # false: the cycle runs in `interaction` where it would switch to `dosing`. With the dosing zone the drivers
+    # now enforce (the delta's work at the layout's sites, zones/dosing_work.py), no layout of ours passes the
+    # offline plan check in `dosing` yet: the AUBO's rack-to-rack swing through the front of its base and its
+    # elbow-up reach into the racks cross the delta's rods (chain 3 hangs over the AUBO's side) by 17-110 mm
+    # (zones/README.md, "Dosing scenario"). true once a layout passes tests/test_cell_plan.py with it.
+    use_dosing_scenario: false

@@ -14,9 +14,7 @@
     rearm_m: 0.03                 # a new arrival needs the pose to have left this radius first [m]
     settle_s: 0.0                 # IDLE at the point for this long before the photograph [s]
     tool_point: "tube_mouth"      # tube_mouth: status pose_m (flange centre P) + gripper geometry along the flange
-                                  # normal from the status joints; pose: pose_m itself
-    gripper_offset_m: 0.30        # tube axis beyond P along the flange normal; must equal config/sequencer.yaml
-    grip_below_mouth_m: 0.02      # the tube mouth above the grip; must equal config/sequencer.yaml
+                                  # normal from the status joints (cell.yaml aubo.payload); pose: pose_m itself
     recheck_period_s: 0.1
     # Seeded model: 13 mm bore tubes after centrifuging; the aliquots come from the top fraction.
     surface_min_m: 0.050          # liquid surface above the tube bottom, uniform [m]

@@ -59,12 +59,13 @@ def _recording(tmp_path, topic):
     return log.exists() and f"recording {names.absolute(topic)} " in log.read_text()
 
 
-Q0 = [0.0] * 6   # flange normal (0, -1, 0): the tube mouth is 0.30 m along -y and 0.02 m above P
+Q0 = [0.0] * 6   # flange normal (0, -1, 0): the tube mouth is gripper_length_m along -y, grip_below_mouth_m above P
+_PAYLOAD = load_cell_config().aubo.payload   # the vision reads the same (cell.yaml aubo.payload)
 
 
 def _status(state, mouth):
     """An AUBO status whose held tube's mouth is at `mouth` (pose_m = flange centre P, Q0 joints)."""
-    pose = [mouth[0], mouth[1] + 0.30, mouth[2] - 0.02]
+    pose = [mouth[0], mouth[1] + _PAYLOAD.gripper_length_m, mouth[2] - _PAYLOAD.grip_below_mouth_m]
     return payloads.RobotStatus(robot="aubo", stamp_s=time.time(), state=state, enabled=True, connected=True,
                                 joint_names=[f"j{k}" for k in range(6)], joint_positions_rad=Q0, pose_m=pose).to_msg()
 
@@ -85,7 +86,7 @@ def test_record_sigint_read_by_rosbags_and_mcap(node, tmp_path):
     with Processes() as procs:
         rec = _recorder(procs, bag, tmp_path)
         procs.start(["sim_vision", "--ros-args", "--params-file", str(ROOT / "config/sim_vision.yaml"),
-                     "-p", "seed:=7", "-p", "gripper_offset_m:=0.30", "-p", "grip_below_mouth_m:=0.02"], log=tmp_path / "vision.log", cwd=ROOT)
+                     "-p", "seed:=7"], log=tmp_path / "vision.log", cwd=ROOT)
         for pub, topic in ((events, names.TIP_INSTALLED), (joints, names.AUBO_JOINT_STATES), (status, names.AUBO_STATUS)):
             assert wait_for(lambda p=pub, tp=topic: p.get_subscription_count() >= 1 and _recording(tmp_path, tp), 20,
                             spin=lambda: _spin(node)), (tmp_path / "recorder.log").read_text()

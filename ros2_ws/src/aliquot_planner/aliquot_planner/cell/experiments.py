@@ -59,6 +59,7 @@ def load_setup(cell_path: str | Path | None = None, sequencer_yaml: str | Path |
     if zones_dir is not None:
         base = aubo_base_from_zones(zones_dir, params.aubo_base_m)
         params = CycleParams.from_mapping({**params.to_dict(), "aubo_base_m": list(base)})
+    params = params.with_payload(cell.aubo.payload)   # the gripper and tube: cell.yaml aubo.payload
     timing = Timing.from_config(cell)
     layout = Layout.from_cell(cell)
     from aliquot_planner.interaction.line import line_from_config

@@ -14,10 +14,15 @@ from typing import Any
 import numpy as np
 import yaml
 
-from aliquot_planner.config import CellConfig, repo_root
+from aliquot_planner.config import CellConfig, PayloadGeometry, repo_root
 
 #: Latencies of the cell's software, in real seconds: the same at any time scale.
 REAL_TIME_FIELDS = ("handshake_s", "motion_latency_s")
+#: The gripper and tube geometry: cell.yaml `aubo.payload` (field -> PayloadGeometry key), set by with_payload,
+#: never in config/sequencer.yaml (one value, one place; the zones and the vision read the same).
+PAYLOAD_FIELDS = {"tube_length_m": "tube_length_m", "gripper_offset_m": "gripper_length_m",
+                  "grip_below_mouth_m": "grip_below_mouth_m"}
+_PAYLOAD = PayloadGeometry()
 
 
 class CycleConfigError(ValueError):
@@ -44,9 +49,10 @@ class CycleParams:
     aubo_photo_turn_rad: float = 0.0            # the tube is turned by ± this about its axis for the camera
     aubo_photo_turn_speed_radps: float = 1.0
     aubo_base_m: tuple[float, float, float] = (-0.25, 0.0, -1.13)  # O; replaced by zones.json when present
-    tube_length_m: float = 0.10                 # tube mouth to bottom
-    gripper_offset_m: float = 0.10              # tube axis to the AUBO flange centre P, along the flange normal
-    grip_below_mouth_m: float = 0.02            # the gripper holds the tube this far below its mouth
+    # cell.yaml aubo.payload (with_payload; see PAYLOAD_FIELDS)
+    tube_length_m: float = _PAYLOAD.tube_length_m          # tube mouth to bottom
+    gripper_offset_m: float = _PAYLOAD.gripper_length_m    # tube axis to the flange centre P, along its normal
+    grip_below_mouth_m: float = _PAYLOAD.grip_below_mouth_m  # the gripper holds the tube this far below its mouth
     # Grip turns [rad]: the horizontal flange normal (flange → tube) points radially from the AUBO's base axis,
     # turned by these about the tube axis at each site (routes turn linearly between them).
     grip_turn_line_rad: float = 0.0             # photography point and red line
@@ -68,7 +74,13 @@ class CycleParams:
     def from_mapping(cls, m: dict[str, Any]) -> CycleParams:
         """From a mapping (ros__parameters of config/sequencer.yaml); unknown keys are ignored."""
         kw = {}
+        given = sorted(set(PAYLOAD_FIELDS) & set(m))
+        if given:
+            raise CycleConfigError(f"{', '.join(given)}: the gripper and tube geometry lives in cell.yaml "
+                                   "aubo.payload, not in the sequencer's parameters")
         for f in dataclasses.fields(cls):
+            if f.name in PAYLOAD_FIELDS:
+                continue
             if f.name not in m:
                 continue
             v = m[f.name]
@@ -96,6 +108,10 @@ class CycleParams:
                 raise CycleConfigError(f"{name}: must be > 0")
         return p
 
+    def with_payload(self, pg: PayloadGeometry) -> CycleParams:
+        """These parameters with the gripper and tube geometry of cell.yaml aubo.payload."""
+        return dataclasses.replace(self, **{f: float(getattr(pg, k)) for f, k in PAYLOAD_FIELDS.items()})
+
     def scaled(self, k: float) -> CycleParams:
         """The same cycle k times faster: speeds × k, accelerations × k², dwell times / k (distances kept).
 
@@ -118,9 +134,10 @@ class CycleParams:
         return dataclasses.replace(self, **kw)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain mapping (tuples as lists), e.g. for ROS parameter declarations."""
+        """Plain mapping (tuples as lists), e.g. for ROS parameter declarations (the payload fields, which
+        come from cell.yaml, left out)."""
         return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
-                for f in dataclasses.fields(self)}
+                for f in dataclasses.fields(self) if f.name not in PAYLOAD_FIELDS}
 
 
 @dataclass(frozen=True)

@@ -21,19 +21,6 @@ from aliquot_planner.vision.tubes import SeededModel, file_tubes, load_tubes, se
 _MODEL_DEFAULTS = SeededModel()
 
 
-def _grip_defaults() -> tuple[float, float]:
-    """The sequencer's gripper geometry defaults (CycleParams), so both place the tube the same way."""
-    try:
-        from aliquot_planner.cell.params import CycleParams
-        p = CycleParams()
-        return float(p.gripper_offset_m), float(p.grip_below_mouth_m)
-    except Exception:  # the sequencer's package part is absent: its documented values
-        return 0.30, 0.02
-
-
-_GRIP = _grip_defaults()
-
-
 class SimVision(Node):
     """Turns AUBO arrivals at the photography point into TubePhotographed events."""
 
@@ -52,8 +39,6 @@ class SimVision(Node):
         d("rearm_m", 0.03)
         d("settle_s", 0.0)
         d("tool_point", "tube_mouth")    # tube_mouth (from pose_m and the joints) | pose (pose_m as it is)
-        d("gripper_offset_m", _GRIP[0])  # must equal the sequencer's (config/sequencer.yaml)
-        d("grip_below_mouth_m", _GRIP[1])
         d("recheck_period_s", 0.1)       # re-feed the last status so settle_s elapses without new messages
         for key in ("surface_min_m", "surface_max_m", "top_fraction_min_m", "top_fraction_max_m",
                     "bore_radius_m", "boundary_margin_m"):
@@ -61,20 +46,18 @@ class SimVision(Node):
         d("aliquot_volumes_m3", list(_MODEL_DEFAULTS.aliquot_volumes_m3))
         d("max_aliquots", _MODEL_DEFAULTS.max_aliquots)
         v = lambda k: self.get_parameter(k).value  # noqa: E731
+        from aliquot_planner.config import load_cell_config
+        cell = load_cell_config(v("cell_config") or None)
         point = list(v("photo_point_m"))
         if len(point) != 3:
-            from aliquot_planner.config import load_cell_config
-            cell = load_cell_config(v("cell_config") or None)
             point = [float(x) for x in cell.raw["layout"]["photo_point_m"]]
         self.trigger = PhotoTrigger(tuple(point), float(v("tolerance_m")), float(v("rearm_m")), float(v("settle_s")))
         if v("tool_point") not in ("tube_mouth", "pose"):
             raise ValueError(f"tool_point must be 'tube_mouth' or 'pose', got {v('tool_point')!r}")
         self.tool_point = v("tool_point")
-        self.grip = (float(v("gripper_offset_m")), float(v("grip_below_mouth_m")))
-        self.geometry = None
-        if self.tool_point == "tube_mouth":
-            from aliquot_planner.config import load_cell_config
-            self.geometry = load_cell_config(v("cell_config") or None).aubo
+        # the gripper's geometry: cell.yaml aubo.payload, as the sequencer and the zones use it
+        self.grip = (cell.aubo.payload.gripper_length_m, cell.aubo.payload.grip_below_mouth_m)
+        self.geometry = cell.aubo if self.tool_point == "tube_mouth" else None
         if v("source") == "file":
             if not v("tubes_file"):
                 raise ValueError("source=file needs the parameter tubes_file")
