@@ -78,7 +78,8 @@ def literal_speedup() -> None:
 
 
 def guard_timing(art: Path) -> None:
-    """p50/p99 of ZoneGuard.check_path per 1 s motion (101 waypoints) of each robot, accepted paths."""
+    """p50/p99 of ZoneGuard.check_path per 1 s motion (101 waypoints) of each robot, accepted paths: the delta
+    along its dosing work (the layout's sites), the AUBO turned away from the delta, empty and with a tube."""
     from aliquot_planner.config import load_cell_config
     from aliquot_planner.kinematics import delta as dk
     from aliquot_planner.zones.guard import ZoneGuard
@@ -88,15 +89,20 @@ def guard_timing(art: Path) -> None:
     rng = np.random.default_rng(0)
     t = np.linspace(0.0, 1.0, 101)[:, None]
     cases = {}
-    zt = guard.meta["table_surface_z_m"]     # platform heights above the table, clear of its cells
-    # delta: 1 s moves between random points of the dosing side, 0.1-0.35 m apart (~ the cell's speeds)
+    lay = cell.raw["layout"]
+    tool = np.array([0.0, 0.0, cell.delta.tool_length])
+    sites = [np.asarray(lay[k], float) + tool for k in ("small_tubes_m", "used_tips_m", "new_tips_m")]
+    # delta: 1 s moves between points of its dosing work (the flights between sites, a few mm off the line)
     pts = []
-    while len(pts) < 200:
-        a = np.array([rng.uniform(0.05, 0.3), rng.uniform(-0.2, 0.2), zt + rng.uniform(0.24, 0.31)])
-        b = a + rng.uniform(-0.15, 0.15, 3) * [1, 1, 0.2]
-        b[0] = max(b[0], 0.05)
+    for _ in range(2000):
+        if len(pts) >= 200:
+            break
+        i = rng.integers(0, len(sites) - 1)
+        u0, u1 = np.sort(rng.uniform(0.0, 1.0, 2))
+        a = sites[i] + u0 * (sites[i + 1] - sites[i]) + rng.uniform(-0.003, 0.003, 3)
+        b = sites[i] + u1 * (sites[i + 1] - sites[i]) + rng.uniform(-0.003, 0.003, 3)
         th, ok = dk.ik(np.stack([a, b]), cell.delta)
-        if ok.all() and guard.check_path("delta", th, "dosing").ok:
+        if ok.all() and guard.check_path("delta", th[0] + t * (th[1] - th[0]), "dosing").ok:
             pts.append(th)
     cases["delta/dosing"] = [th[0] + t * (th[1] - th[0]) for th in pts]
     # AUBO: 1 s moves of ~0.5 rad per joint around a free pose turned away from the delta
@@ -109,17 +115,29 @@ def guard_timing(art: Path) -> None:
         if guard.check_path("aubo", path, "dosing").ok:
             moves.append(path)
     cases["aubo/dosing"] = moves
+    # the same moves holding a tube upright (theta5 = -pi/2, theta4 = -(theta2 + theta3): Eq. 17)
+    held = []
+    for m in moves:
+        h = m.copy()
+        h[:, 4], h[:, 3] = -np.pi / 2, -(h[:, 1] + h[:, 2])
+        if guard.check_path("aubo", h, "dosing", carrying="tube").ok:
+            held.append(h)
+    cases["aubo/dosing+tube"] = held
     for name, paths in cases.items():
         robot, scen = name.split("/")
+        scen, _, carrying = scen.partition("+")
         ts, ns = [], []
         for p in paths:
             t0 = time.perf_counter()
-            r = guard.check_path(robot, p, scen)
+            r = guard.check_path(robot, p, scen, carrying=carrying or None)
             ts.append(time.perf_counter() - t0)
             ns.append(r.n_samples)
+        if not ts:
+            print(f"ZoneGuard {name}: no accepted path found")
+            continue
         ts = np.array(ts) * 1e3
-        print(f"ZoneGuard {name}: 1 s motion (101 waypoints -> median {int(np.median(ns))} checked samples): "
-              f"p50 {np.percentile(ts, 50):.3f} ms, p99 {np.percentile(ts, 99):.3f} ms")
+        print(f"ZoneGuard {name}: 1 s motion (101 waypoints -> median {int(np.median(ns))} checked samples, "
+              f"{len(ts)} paths): p50 {np.percentile(ts, 50):.3f} ms, p99 {np.percentile(ts, 99):.3f} ms")
 
 
 def convergence() -> None:
@@ -150,7 +168,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--convergence", action="store_true")
     ap.add_argument("--skip-25", action="store_true")
+    ap.add_argument("--guard-only", metavar="DIR", default=None,
+                    help="only the ZoneGuard timing, on the artifact in DIR (e.g. build/zones)")
     args = ap.parse_args()
+    if args.guard_only:
+        guard_timing(Path(args.guard_only))
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         wall, rss, meta = timed_build(0.05, Path(tmp) / "z50")
         print(f"zone build δ = 50 mm: {wall:.1f} s wall, {meta['_cpu_s']:.1f} s CPU, peak RSS {rss:.0f} MB; "

@@ -1,7 +1,8 @@
 """The whole cycle checked offline against the real zones artifact before anything moves: every motion of
 every strategy turned into joints and passed through ZoneGuard under the scenario active at its start, the
-delta's joint rates within the driver's limit, and both robots' links compared sample by sample (no contact).
-Run on the layout the demo and the end-to-end test use (config/demo.yaml layout_override)."""
+delta's joint rates within the driver's limit, and both robots' links compared sample by sample, the AUBO's
+gripper and the tube it holds included (no contact). Run on cell.yaml's Figure 26 layout, the one the demo and
+the end-to-end test use, with the dosing scenario in force while the delta doses."""
 from pathlib import Path
 
 import pytest
@@ -18,10 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def cell_run(tmp_path_factory, zones_dir):
     demo = yaml.safe_load((ROOT / "config" / "demo.yaml").read_text())
-    raw = yaml.safe_load((ROOT / "config" / "cell.yaml").read_text())
-    raw["layout"] = {**raw["layout"], **(demo.get("layout_override") or {})}
-    p = tmp_path_factory.mktemp("cell_plan") / "cell.yaml"
-    p.write_text(yaml.safe_dump(raw))
+    assert "layout_override" not in demo, "the demo runs cell.yaml's layout"
+    p = ROOT / "config" / "cell.yaml"
     cell = load_cell_config(p)
     return p, cell, ZoneGuard.load(zones_dir, cell), float(demo["time_scale"]), demo
 

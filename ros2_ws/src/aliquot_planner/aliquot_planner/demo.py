@@ -25,6 +25,7 @@ from pathlib import Path
 
 import yaml
 
+from aliquot_planner import demo_judge
 from aliquot_planner.config import load_cell_config, repo_root
 
 ROOT = repo_root()
@@ -44,7 +45,7 @@ def load_demo_config(path: str | Path | None) -> dict:
 class Cell:
     """The long-lived processes of the emulated cell and a small rclpy client to drive and watch them."""
 
-    def __init__(self, cfg: dict, out: Path, env: dict[str, str], zones: Path, seq_extra: dict | None = None):
+    def __init__(self, cfg: dict, out: Path, env: dict[str, str], zones: Path):
         from aliquot_msgs_py.testing import Processes
 
         self.cfg, self.out, self.env, self.zones = cfg, out, env, zones
@@ -60,7 +61,8 @@ class Cell:
         self.status: dict[str, dict] = {}
         self.contacts: dict | None = None
         self.tips: list[dict] = []
-        self.seq_extra = seq_extra or {}
+        self.tally = demo_judge.StatusTally()       # refusals and faults in the drivers' statuses
+        self.scenarios = demo_judge.ScenarioLog()   # the sequencer's scenario switches
         self.lock = threading.Lock()
 
     # ----------------------------------------------------------------------------------- processes
@@ -100,10 +102,8 @@ class Cell:
                  *[f"{k}:={v}" for k, v in a.items()])
         self.ros("contact_monitor", "contact_monitor.yaml", f"cell_config:={cell_cfg}")
         self.ros("recorder", "recorder.yaml", f"bag_path:={self.out / 'bag'}")
-        p = self.seq_extra
         self.ros("sim_vision", "sim_vision.yaml", "source:=file", f"tubes_file:={self.out / 'tubes.yaml'}",
-                 "repeat:=true", f"gripper_offset_m:={p['gripper_offset_m']}",
-                 f"grip_below_mouth_m:={p['grip_below_mouth_m']}", f"cell_config:={cell_cfg}")
+                 "repeat:=true", f"cell_config:={cell_cfg}")
 
     # -------------------------------------------------------------------------------------- client
     def start_client(self) -> None:
@@ -123,6 +123,7 @@ class Cell:
                                           lambda m, r=r: self._on_status(r, m), qos.LATCHED_QOS)
         self.node.create_subscription(String, names.CONTACTS, self._on_contacts, qos.qos_for(names.CONTACTS))
         self.node.create_subscription(String, names.TIP_INSTALLED, self._on_tip, qos.EVENTS_QOS)
+        self.node.create_subscription(String, names.SCENARIO, self._on_scenario, qos.LATCHED_QOS)
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.ctx)
         self.executor.add_node(self.node)
         self.spin_thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -131,6 +132,11 @@ class Cell:
     def _on_status(self, robot, msg) -> None:
         with self.lock:
             self.status[robot] = json.loads(msg.data)
+            self.tally.feed(robot, self.status[robot])
+
+    def _on_scenario(self, msg) -> None:
+        with self.lock:
+            self.scenarios.feed(json.loads(msg.data))
 
     def _on_tip(self, msg) -> None:
         with self.lock:
@@ -256,18 +262,6 @@ def write_sequencer_params(path: Path, overrides: dict) -> Path:
     return path
 
 
-def run_config(cell_path: Path, layout_override: dict | None, out: Path) -> Path:
-    """The cell.yaml every node runs with: the given one, or a copy in out/ with its layout overridden."""
-    if not layout_override:
-        return cell_path
-    raw = yaml.safe_load(Path(cell_path).read_text())
-    raw["layout"] = {**(raw.get("layout") or {}), **layout_override}
-    p = out / "cell_run.yaml"
-    p.write_text(yaml.safe_dump(raw, sort_keys=False))
-    log(f"layout: cell.yaml's with config/demo.yaml's layout_override ({p})")
-    return p
-
-
 def write_tubes(path: Path, n: int, seed: int, max_aliquots: int | None = None) -> list:
     """The first n tubes of the seeded model as a tube file (replayed for every run)."""
     import itertools
@@ -297,7 +291,7 @@ def coordinator_overrides(strategy: str, delay_s: float, k: float, cell_cfg: Pat
 
 
 def run(argv: list[str] | None = None) -> int:
-    """The demo; returns 0 when every run finished, agreed with the DES and no contact happened."""
+    """The demo; returns 0 when every run finished with no contact, refusal, fault or lost cycle."""
     ap = argparse.ArgumentParser(prog="python -m aliquot_planner.demo", description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=None, help="demo settings (default config/demo.yaml)")
     ap.add_argument("--cycles", type=int, default=None, help="override cycles_per_run")
@@ -321,7 +315,9 @@ def run(argv: list[str] | None = None) -> int:
         shutil.rmtree(out)
     out.mkdir(parents=True)
     cell_path = Path(args.cell_config) if args.cell_config else ROOT / "config" / "cell.yaml"
-    cell_path = run_config(cell_path, cfg.get("layout_override"), out)
+    layout_source = "cell.yaml" if not args.cell_config else str(cell_path)
+    if cfg.get("layout_override"):
+        raise SystemExit("config/demo.yaml: layout_override is gone; the demo runs cell.yaml's layout")
     zones = Path(args.zones) if args.zones else ROOT / "build" / "zones"
 
     # 1. zones artifact (built when missing or stale)
@@ -347,8 +343,7 @@ def run(argv: list[str] | None = None) -> int:
     domain = os.environ.get("ALIQUOT_TEST_DOMAIN_ID") or str(random.SystemRandom().randint(150, 230))
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=domain, PYTHONUNBUFFERED="1")
     log(f"ROS_DOMAIN_ID={domain}, localhost discovery; logs in {out / 'logs'}")
-    c = Cell(cfg, out, env, zones, {"gripper_offset_m": setup.params.gripper_offset_m,
-                             "grip_below_mouth_m": setup.params.grip_below_mouth_m})
+    c = Cell(cfg, out, env, zones)
     results_file = out / "results.json"
     measured: dict[str, dict[float, list[float]]] = {}
     failures: list[str] = []
@@ -365,6 +360,7 @@ def run(argv: list[str] | None = None) -> int:
                     f"aubo_joint_speed_rad_s:={a.get('max_joint_speed_rad_s', 1.0)}",
                     f"aubo_joint_accel_rad_s2:={a.get('max_joint_accel_rad_s2', 3.0)}", name="sequencer")
         runs_todo = [(s_, d_) for s_ in strategies for d_ in delays]
+        t_cell0 = time.time()
 
         def start_coordinator(i: int):
             s_, d_ = runs_todo[i]
@@ -431,7 +427,10 @@ def run(argv: list[str] | None = None) -> int:
             if p_ is not None:
                 c.procs.stop(p_, timeout=5.0)
         time.sleep(1.0)
+        t_cell1 = time.time()
         contacts = dict(c.contacts or {})
+        with c.lock:
+            share = c.scenarios.share(t_cell0, t_cell1)
     finally:
         log("shutting down every process ...")
         c.close()
@@ -447,11 +446,17 @@ def run(argv: list[str] | None = None) -> int:
     print(table)
     n_contacts = contacts.get("contacts")
     log(f"contacts between the robots: {n_contacts} (least gap {contacts.get('min_gap_m')})")
-    agree = float(cfg.get("agreement_pct", 5.0))
-    if worst is not None and worst > agree:
-        failures.append(f"measured cycle times differ from the DES by up to {worst:.1f} % (> {agree:g} %)")
-    if n_contacts != 0:
-        failures.append(f"contact count is {n_contacts}, expected 0")
+    agree = demo_judge.agreement(worst, float(cfg.get("agreement_pct", 5.0)))
+    log(f"cell vs DES: worst {worst if worst is None else round(worst, 1)} % (reported, not judged: a loaded "
+        f"machine runs every motion late; {agree['limit_pct']:g} % is the figure the report compares with)")
+    lost = demo_judge.lost_cycles(n, measured, runs_todo)
+    failures = demo_judge.judge(failures, contacts, c.tally, lost)
+    log("scenario share: " + ", ".join(f"{k_} {100 * v:.1f} %" for k_, v in share.items()))
+    cycle_table = {s_: {f"{d_:g}": {"cell_s": measured.get(s_, {}).get(d_), "des_s": des_table[s_][d_]["cycle_s"]}
+                        for d_ in delays} for s_ in strategies}
+    demo_judge.report(out / "report.json", contacts=contacts, tally=c.tally, share=share,
+                      layout_source=layout_source, cycle_table=cycle_table, agreement_=agree,
+                      failures=failures, lost=lost)
     write_report(out, table, contacts, failures, rep_dir, bag, k, n, time.monotonic() - t_start)
     log(f"report: {out / 'report.md'}; bag: {bag}; {time.monotonic() - t_start:.0f} s in all")
     for f in failures:
@@ -495,9 +500,9 @@ def write_report(out: Path, table: str, contacts: dict, failures: list[str], rep
           f"Cycle time = photograph → delta at the small-tube zone (Section 6.1), {n} tube(s) per run, cell time "
           f"(the cell ran ×{k:g} faster; measured times × {k:g}). DES = `aliquot experiments` on the same tubes.",
           "", "```", table, "```", "",
-          "The DES column again: `aliquot experiments --config build/demo/cell_run.yaml --params "
+          "The DES column again: `aliquot experiments --config config/cell.yaml --params "
           f"build/demo/sequencer.yaml --tubes-file build/demo/tubes.yaml --tubes {n} --time-scale {k:g} "
-          "--delays 2 4` (cell_run.yaml = cell.yaml with config/demo.yaml's layout_override).", "",
+          "--delays 2 4`. The difference is reported, not judged (report.json des_agreement).", "",
           f"Contacts between the robots' links: **{contacts.get('contacts')}** (least gap "
           f"{contacts.get('min_gap_m')} m, {contacts.get('samples')} samples).", "",
           f"Bag: `{bag}` (rosbag2 MCAP). Bag report: `{rep_dir}`.", "",

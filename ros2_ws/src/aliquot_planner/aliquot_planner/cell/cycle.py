@@ -203,6 +203,11 @@ class CycleModel:
         return Line(tuple(lay.photo_point), tuple(lay.direction), self.segment, lay.delta_approach_z)
 
     @property
+    def dosing_scenario(self) -> str:
+        """The scenario while the delta doses: `dosing`, or `interaction` with use_dosing_scenario false."""
+        return "dosing" if self.params.use_dosing_scenario else "interaction"
+
+    @property
     def segment(self) -> float:
         """Usable length of the red line [m]."""
         return self.layout.segment_length if self.segment_m is None else float(self.segment_m)
@@ -372,6 +377,7 @@ def aubo_script(m: CycleModel):
         yield Move(m.aubo_vertical("out_of_new_rack", lay.new_rack, above_new, "tube", az_new), k)
         yield Move(m.aubo_route("carry_to_photo", above_new, lay.photo_point, (az_new, az_line), carrying="tube",
                                 slow=True), k)
+        yield SetScenario("interaction", "tube")   # Section 4.4: the AUBO is in the meeting region from here
         yield Mark("aubo_at_photo", k)
         info: TubeInfo = yield Photograph(k)
         yield Signal(("photo", k), info)
@@ -425,6 +431,8 @@ def aubo_script(m: CycleModel):
         yield Move(m.aubo_route("to_spent_rack", here, above_spent, (az_line, az_spent), carrying="tube",
                                 slow=False), k)
         yield Signal(("aubo_left", k))
+        yield Wait(("delta_at_dosing", k))          # the delta is back inside its dosing work zone
+        yield SetScenario(m.dosing_scenario, "tube")   # ... and the AUBO out of the meeting region
         yield Move(m.aubo_vertical("into_spent_rack", above_spent, lay.spent_rack, "tube", az_spent), k)
         yield Move(mo.hold("aubo", "release", lay.spent_rack, p.aubo_release_s, None, az_spent), k)
         yield SetCarrying(None)
@@ -439,9 +447,8 @@ def delta_script(m: CycleModel):
     _, in_motion = STRATEGIES[m.strategy]
     home = np.asarray(p.delta_home_tip_m, dtype=float)
     z_app = float(lay.delta_approach_z)
-    dosing = "dosing" if p.use_dosing_scenario else "interaction"
     yield GoTo("delta", lay.new_tips.copy())
-    yield SetScenario(dosing, None)
+    yield SetScenario(m.dosing_scenario, None)
     cur = lay.new_tips.copy()
     for k in range(m.cycles):
         _, info = yield Wait(("photo", k))
@@ -449,7 +456,6 @@ def delta_script(m: CycleModel):
         yield Move(mo.hold("delta", "install_tip", cur, m.tip_pick_s()), k)
         yield TipInstalled(k, cur.copy())
         _, plan = yield Wait(("plan", k))
-        yield SetScenario("interaction", "tube")
         if in_motion and not (plan.mode == "photo" or m.strategy == "photo_motion"):
             # meeting in motion: fly to the intercept and follow the tube, one trajectory (the tube's law is known)
             _, (t_tube0, line) = yield Wait(("line", k))
@@ -491,9 +497,9 @@ def delta_script(m: CycleModel):
         yield Signal(("withdrawn", k), t_w)
         if p.dosing_waits_for_aubo:
             yield Wait(("aubo_left", k))
-        yield SetScenario(dosing, "tube")
         cur = last.end
         yield Move(m.delta_fly("to_small_tubes", cur, lay.small_tubes), k)
+        yield Signal(("delta_at_dosing", k))       # the AUBO switches to dosing once it has left the line
         yield Mark("delta_at_dosing", k)
         yield Move(mo.hold("delta", "dispense", lay.small_tubes, m.dispense_s(info)), k)
         yield Move(m.delta_fly("to_used_tips", lay.small_tubes, lay.used_tips), k)

@@ -1,5 +1,6 @@
 """Offline check of a whole simulated cycle: every motion turned into joints and passed through ZoneGuard
-under the scenario active when it starts, and both robots' links compared sample by sample (contacts).
+under the scenario active when it starts (with what the AUBO carries), and both robots' links compared sample
+by sample, the AUBO's gripper and the tube or rack it holds included (contacts).
 
 This is what the drivers and the contact monitor will see in the cell, found before anything moves.
 Pure numpy (no ROS).
@@ -13,6 +14,17 @@ import numpy as np
 from aliquot_planner.cell import contact, des, joints
 from aliquot_planner.cell.cycle import CycleModel
 from aliquot_planner.config import CellConfig
+from aliquot_planner.kinematics import delta as dk
+from aliquot_planner.kinematics import payload as pl
+from aliquot_planner.zones.scenarios import SCENARIOS
+from aliquot_planner.zones.segments import segment_distance
+
+#: The meeting corridor: while the dosing tip is inside the held tube's bore (or in line above its mouth, up to
+#: CORRIDOR_ABOVE_M), the dosing head (tool) and the platform edges may come closer to the tube and the gripper
+#: than their capsules allow: the head goes into the tube past the grip, and the platform's capsules (r 65 mm,
+#: the plate's in-plane size) overstate the thin plate's height by ~50 mm right above the mouth.
+MEETING_PAIRS = tuple((d, a) for d in ("tool", "platform_12", "platform_23", "platform_31") for a in ("tube", "gripper"))
+CORRIDOR_ABOVE_M = 0.06
 
 
 @dataclass
@@ -24,6 +36,7 @@ class PlanReport:
     min_gap_at: tuple = ()
     contacts: int = 0
     motions: int = 0
+    scenario_share: dict[str, float] = field(default_factory=dict)
     trajectories: dict[str, list[tuple[np.ndarray, np.ndarray]]] = field(default_factory=dict)
 
 
@@ -71,10 +84,11 @@ def check(model: CycleModel, tubes, cell: CellConfig, guard, aubo_v: float = 2.5
             if not res.ok:
                 rep.refusals.append((iv.robot, iv.motion.name, iv.tube, f"{scen}/{carrying}",
                                      f"{res.reason} (link {res.link}, cell {res.cell})"))
-    # contacts on a common clock
+    # contacts on a common clock, the payload the AUBO carries at each instant included
     base = np.asarray(model.params.aubo_base_m, dtype=float)
     if timeline["delta"] and timeline["aubo"]:
         t_end = min(timeline["delta"][-1][1], timeline["aubo"][-1][1])
+        rep.scenario_share = scenario_share(sim.scenarios, t_end)
         counter = contact.ContactCounter()
         for tt in np.arange(0.0, t_end, contact_dt):
             qs = {}
@@ -82,9 +96,70 @@ def check(model: CycleModel, tubes, cell: CellConfig, guard, aubo_v: float = 2.5
                 seg = [x for x in timeline[r] if x[0] <= tt] or timeline[r][:1]
                 t0, t1, ts, q = seg[-1]
                 qs[r] = np.array([np.interp(min(tt, t1), ts, q[:, j]) for j in range(q.shape[1])])
-            c = contact.closest(qs["delta"], qs["aubo"], cell, base)
+            scen, carrying = scenario_at(sim.scenarios, tt)
+            c = closest_with_payload(qs["delta"], qs["aubo"], cell, base, carrying, scen == "interaction")
             counter.update(c)
             if c.gap_m < rep.min_gap_m:
-                rep.min_gap_m, rep.min_gap_at = c.gap_m, (round(float(tt), 2), c.delta_link, c.aubo_link)
+                rep.min_gap_m, rep.min_gap_at = c.gap_m, (round(float(tt), 2), c.delta_link, c.aubo_link, scen)
         rep.contacts = counter.count
     return sim, rep
+
+
+def scenario_at(scenarios: list[tuple[float, str, str | None]], t: float) -> tuple[str, str | None]:
+    """The (scenario, carrying) in force at time t [s] of a timeline [(t_switch, scenario, carrying), ...]
+    (the DES starts in interaction with nothing held)."""
+    cur = ("interaction", None)
+    for ts, s, c in scenarios:
+        if ts > t:
+            break
+        cur = (s, c)
+    return cur
+
+
+def scenario_share(scenarios: list[tuple[float, str, str | None]], t_end: float,
+                   t_start: float = 0.0) -> dict[str, float]:
+    """Fraction of [t_start, t_end] [s] spent in each scenario of the timeline (they sum to 1)."""
+    span = t_end - t_start
+    share = dict.fromkeys(SCENARIOS, 0.0)
+    if span <= 0:
+        return share
+    marks = sorted([(t, s) for t, s, _ in scenarios if t < t_end], key=lambda x: x[0])
+    cur, t_prev = "interaction", t_start
+    for t, s in marks:
+        t = max(t, t_start)
+        share[cur] += t - t_prev
+        cur, t_prev = s, t
+    share[cur] += t_end - t_prev
+    return {k: v / span for k, v in share.items()}
+
+
+def in_corridor(tip: np.ndarray, tube: np.ndarray, bore_m: float) -> bool:
+    """True when the dosing tip (3,) [m] lies inside the held tube's bore: within bore_m of the axis of tube
+    (2, 3) = [mouth, bottom], between the bottom and CORRIDOR_ABOVE_M above the mouth."""
+    mouth, bottom = np.asarray(tube[0], float), np.asarray(tube[1], float)
+    u = mouth - bottom
+    length = float(np.linalg.norm(u))
+    u = u / length
+    s = float(np.dot(tip - bottom, u))
+    radial = float(np.linalg.norm((tip - bottom) - s * u))
+    return 0.0 <= s <= length + CORRIDOR_ABOVE_M and radial <= bore_m
+
+
+def closest_with_payload(theta, q, cell: CellConfig, base, carrying: str | None,
+                         meeting: bool) -> contact.Clearance:
+    """The closest pair of links between the delta (13) and the AUBO with its payload, and their gap [m];
+    in a meeting (interaction), with the dosing tip in the tube's corridor, MEETING_PAIRS are not counted."""
+    theta = np.asarray(theta, float)
+    p, ok = dk.fk(theta, cell.delta)
+    if not bool(ok):
+        return contact.Clearance(float("nan"), "", "")
+    seg_d, r_d = dk.link_segments(theta, p, cell.delta)
+    seg_a, r_a, names = pl.all_segments(np.asarray(q, float), cell.aubo, np.asarray(base, float), carrying)
+    g = segment_distance(seg_d[:, None, 0], seg_d[:, None, 1], seg_a[None, :, 0], seg_a[None, :, 1])
+    g = g - (r_d[:, None] + r_a[None, :])
+    if meeting and "tube" in names and in_corridor(seg_d[dk.LINK_NAMES.index("tool"), 1],
+                                                  seg_a[names.index("tube")], cell.aubo.payload.tube_bore_radius_m):
+        for dl, al in MEETING_PAIRS:
+            g[dk.LINK_NAMES.index(dl), names.index(al)] = np.inf
+    i, j = np.unravel_index(np.argmin(g), g.shape)
+    return contact.Clearance(float(g[i, j]), dk.LINK_NAMES[i], names[j])

@@ -1,4 +1,5 @@
-"""`aliquot zones build|table`: build the zones artifact (Section 4) and print Table 1 beside the paper's."""
+"""`aliquot zones build|table|check`: build the zones artifact (Section 4), print Table 1 beside the paper's, and
+ask the guard the drivers call whether it would take given joint paths."""
 from __future__ import annotations
 
 import argparse
@@ -24,6 +25,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("dir", nargs="?", default="build/zones")
     t.add_argument("--json", action="store_true", help="print the figures as JSON instead")
     t.set_defaults(func=_table)
+    c = zs.add_parser("check", help="would the driver take these motions? ZoneGuard on JSON-lines paths")
+    c.add_argument("--zones", default="build/zones", help="artifact directory (default build/zones)")
+    c.add_argument("--config", default=None, help="cell.yaml (default: the checkout's config/cell.yaml)")
+    c.add_argument("--robot", required=True, choices=("delta", "aubo"))
+    c.add_argument("--scenario", required=True, choices=("home", "dosing", "interaction"))
+    c.add_argument("--carrying", default="none", choices=("none", "tube", "rack"),
+                   help="what the AUBO holds (default none: the gripper alone)")
+    c.add_argument("--paths", required=True, help="JSON lines, one path a line: a list of joint vectors [rad]; "
+                                                  "- = stdin")
+    c.add_argument("--json", action="store_true", help="one JSON object a line (the default output too)")
+    c.set_defaults(func=_check)
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -98,3 +110,44 @@ def _table(args: argparse.Namespace) -> int:
     else:
         print(format_table(meta))
     return 0
+
+
+def check_lines(guard, lines, robot: str, scenario: str, carrying: str) -> list[dict]:
+    """One result per non-empty line: {line, ok, reason[, sample, path_param, link, cell, margin_m]}."""
+    out = []
+    for n, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            path = json.loads(line)
+        except ValueError as exc:
+            out.append({"line": n, "ok": False, "reason": f"malformed JSON: {exc}"})
+            continue
+        r = guard.check_path(robot, path, scenario, carrying=None if carrying == "none" else carrying)
+        row = {"line": n, "ok": bool(r.ok), "reason": r.reason}
+        if not r.ok:
+            row.update(sample=r.sample_index, path_param=r.path_param, link=r.link,
+                       cell=list(r.cell) if r.cell is not None else None, margin_m=r.margin_m)
+        out.append(row)
+    return out
+
+
+def _check(args: argparse.Namespace) -> int:
+    from aliquot_planner.config import ConfigError, load_cell_config
+    from aliquot_planner.zones.guard import ZoneArtifactError, ZoneGuard
+
+    try:
+        cell = load_cell_config(args.config)
+        guard = ZoneGuard.load(args.zones, cell)
+    except (ConfigError, ZoneArtifactError) as exc:
+        print(json.dumps({"ok": False, "reason": f"cannot load the zones: {exc}"}))
+        return 2
+    try:
+        lines = sys.stdin.readlines() if args.paths == "-" else Path(args.paths).read_text().splitlines()
+    except OSError as exc:
+        print(json.dumps({"ok": False, "reason": f"cannot read {args.paths}: {exc}"}))
+        return 2
+    rows = check_lines(guard, lines, args.robot, args.scenario, args.carrying)
+    for row in rows:
+        print(json.dumps(row, allow_nan=False))
+    return 0 if all(r["ok"] for r in rows) else 1
