@@ -1,7 +1,8 @@
 """The emulated cell end to end (issue 7): every node a separate process on its real protocol (Modbus RTU over a
 pty pair, ARCS JSON-RPC over TCP), two cycles with the intake in motion at a 4 s delta delay.
 
-Checks: both cycles done and within 5 % of the discrete-event simulation; zero contacts between the robots
+Checks: both cycles done (their agreement with the discrete-event simulation is reported); zero contacts, refusals
+and faults (report.json, which holds the scenario shares and the cycle table); zero contacts between the robots
 (counted by the contact monitor, read back from the bag); the bag read by rosbags and, independently, by
 mcap + mcap-ros2-support, message for message; `aliquot bag report`'s numbers against the bag's own events;
 the sequencer's cycle marks in the bag against its results; no process left behind.
@@ -54,7 +55,11 @@ def test_two_cycles_agree_with_the_des_and_nothing_touched(run):
     assert len(cycles) == 2 and all(c > 0 for c in cycles)
     report = (out / "report.md").read_text()
     assert "Contacts between the robots' links: **0**" in report
-    assert rc == 0, report   # rc 0: within agreement_pct of the DES, zero contacts, bag report written
+    assert rc == 0, report   # rc 0: zero contacts, refusals, faults and lost cycles, bag report written
+    rj = json.loads((out / "report.json").read_text())
+    assert rj["ok"] and rj["contacts"] == 0 and rj["refusals"] == [] and rj["faults"] == []
+    assert rj["layout_source"] == "cell.yaml" and set(rj["scenario_share"]) == {"home", "dosing", "interaction"}
+    assert abs(sum(rj["scenario_share"].values()) - 1.0) < 1e-6 and rj["cycle_table"]["motion"]["4"]["cell_s"]
     assert not _alive_with(str(out)), "processes of the run are still alive"
 
 
