@@ -132,8 +132,8 @@ zones:
   # none (test_zones_reach checks equality on a reduced problem). 1 = search every cell on the fine lattice.
   aubo_redundancy_coarse_factor: 3
   home_tolerance_m: 0.01        # servo tolerance around P_h for the delta's home zone (keep-in)
-  # O and P_h (Eqs. 23-26): 'refined' bisects the extremes off the lattices (zones/extremes.py: O = (-286, 0,
-  # -1060) mm at any step, so Table 1 converges within 1.7 % on halving the position step); 'lattice' takes them
+  # O and P_h (Eqs. 23-26): 'refined' bisects the extremes off the lattices (zones/extremes.py: O = (-249, 0,
+  # -1042) mm at any step, so Table 1 converges within 0.3 % on halving the position step); 'lattice' takes them
   # from the position and joint lattices as printed (they move with the steps: halving the position step moves
   # O by 25 mm and the table a cell, and the dosing entries went to 0). See zones/README.md, "Placement".
   placement: refined
