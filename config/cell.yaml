@@ -183,6 +183,20 @@ layout:
   # dosing head's capsule (r 35 mm) clears the tube's (r 16.5 mm) as the tube moves off (at 50 mm: -1.5 mm)
   delta_approach_z_m: -0.76
 
+figure26:
+  # The paper's own sites (Figure 26 and Section 6.2), kept as data: the Section 6.2 worked case (release point
+  # (150, 450) mm, y1 = 500 mm, the red line along -y) is checked on them (interaction tests, `aliquot
+  # interaction solve --config` with these as `layout:`). The cell runs `layout:` above; why it differs, there.
+  photo_point_m: [0.0, 0.50, -0.95]
+  interaction_direction: [0.0, -1.0, 0.0]
+  interaction_segment_length_m: 0.40
+  new_rack_m: [-0.35, 0.45, -0.92]
+  spent_rack_m: [-0.35, -0.40, -0.92]
+  new_tips_m: [0.15, 0.45, -0.95]
+  used_tips_m: [0.45, 0.10, -0.95]
+  small_tubes_m: [0.45, -0.25, -0.95]
+  delta_approach_z_m: -0.90
+
 dynamics:
   # Section 6: dynamic model of the delta (the paper's Simscape model, Figs. 22-24) for the tracking-error
   # check of the interaction strategies. Lumped rigid-body model, three DC motors with gearboxes, a PID angle

@@ -2,12 +2,15 @@
 the `aliquot interaction solve` command."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
+import yaml
 
 from aliquot_msgs_py import payloads
 from aliquot_planner.cli.main import main as cli_main
@@ -15,7 +18,9 @@ from aliquot_planner.config import load_cell_config
 from aliquot_planner.interaction.core import CoordinatorCore, CoreConfig, task_from_status
 from aliquot_planner.interaction.decision import DecisionConfig
 
-CELL = load_cell_config()
+# the paper's Section 6.2 case lives on its Figure 26 sites (cell.yaml `figure26:`), not on the cell's layout
+_RAW = load_cell_config().raw
+CELL = dataclasses.replace(load_cell_config(), raw={**_RAW, "layout": dict(_RAW["figure26"])})
 NOW = 1000.0
 
 
@@ -119,8 +124,11 @@ def test_task_from_status_needs_pose_and_tip():
 
 # ------------------------------------------------------------------------------------------------ CLI
 
+# `aliquot interaction solve` puts its point on a config's `layout:`: the paper's sites here
+_PAPER_CFG = Path(tempfile.mkdtemp(prefix="paper_layout_")) / "cell.yaml"
+_PAPER_CFG.write_text(yaml.safe_dump(CELL.raw))
 PAPER = ["interaction", "solve", "--t0", "9", "--t1", "0.53", "--v0", "0.3", "--v1", "0.0375", "--a", "0.01",
-         "--x0", "0.15", "--y0", "0.45", "--y1", "0.5"]
+         "--x0", "0.15", "--y0", "0.45", "--y1", "0.5", "--config", str(_PAPER_CFG)]
 
 
 @pytest.mark.parametrize("mode, t, y", [("motion", 9.92, 0.218), ("stop", 9.716, 0.296), ("photo", 9.527, 0.5)])

@@ -15,7 +15,9 @@ from aliquot_planner.interaction.line import Line, line_from_config, reachable_l
 from aliquot_planner.interaction.predictor import DelayPredictor
 from aliquot_planner.interaction.timing import DeltaTask, Timing, remaining
 
-CELL = load_cell_config()
+# the paper's Section 6.2 case lives on its Figure 26 sites (cell.yaml `figure26:`), not on the cell's layout
+_RAW = load_cell_config().raw
+CELL = dataclasses.replace(load_cell_config(), raw={**_RAW, "layout": dict(_RAW["figure26"])})
 LINE = line_from_config(CELL)
 TM = Timing.from_config(CELL)
 NEW_TIPS = (0.15, 0.45, -0.95)

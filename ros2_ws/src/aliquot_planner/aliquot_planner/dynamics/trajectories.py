@@ -1,4 +1,4 @@
-"""The delta trajectories of Section 6 (Figures 27, 31, 34, 38, 41), built on config/cell.yaml `layout:`.
+"""The delta trajectories of Section 6 (Figures 27, 31, 34, 38, 41), built on config/cell.yaml `figure26:`.
 
 Stages of the dosing tip: I to the meeting point at 300 mm/s (at the approach height), II down into the tube
 at 90 mm/s to just below the upper liquid level, III aspiration at 3 mm/s, IV out at 90 mm/s, V to the dosing
@@ -74,7 +74,9 @@ class Layout:
 
     @staticmethod
     def from_cell(cell: CellConfig, dp: DynamicsParams) -> Layout:
-        lay, tr = cell.section("layout"), dp.trajectory
+        # the Section 6 experiments are the paper's Figure 26 case: its sites (cell.yaml `figure26:`) when given,
+        # else the cell's `layout:`
+        lay, tr = (cell.section("figure26") or cell.section("layout")), dp.trajectory
         za = float(lay["delta_approach_z_m"])
         photo = np.array(lay["photo_point_m"], float)
         d = np.array(lay["interaction_direction"], float)
@@ -116,7 +118,7 @@ def paper_meeting(kind: str, t0: float, x0: float, y0: float, t1: float, v0: flo
 def build(name: str, cell: CellConfig, dp: DynamicsParams | None = None, layout: str = "cell") -> Trajectory:
     """The trajectory `name` (one of NAMES) sampled at the controller rate.
 
-    layout 'cell' uses config/cell.yaml `layout:`; 'paper' the layout the paper's durations imply
+    layout 'cell' uses config/cell.yaml `figure26:` (else `layout:`); 'paper' the layout the paper's durations imply
     (dynamics.trajectory.paper_layout: a longer red line and the dosing site further along it).
     """
     if name not in NAMES:
