@@ -2,12 +2,14 @@
 events in, rejections out, the node alive; reset; diagnostics; latched outputs for late joiners."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from aliquot_msgs_py import names, payloads, qos
 from aliquot_msgs_py.testing import Processes, ros_env, wait_for
@@ -18,7 +20,9 @@ from aliquot_planner.interaction.timing import Timing
 
 pytestmark = pytest.mark.ros
 
-CELL = load_cell_config()
+# the paper's Section 6.2 case: the coordinator runs on the Figure 26 sites (cell.yaml `figure26:`)
+_RAW = load_cell_config().raw
+CELL = dataclasses.replace(load_cell_config(), raw={**_RAW, "layout": dict(_RAW["figure26"])})
 TM = Timing.from_config(CELL)
 LINE = line_from_config(CELL)
 
@@ -68,8 +72,11 @@ def graph(tmp_path_factory):
     log = tmp_path_factory.mktemp("coord") / "coordinator.log"
     root = repo_root()
     with Processes() as procs:
+        paper_cfg = log.parent / "cell_figure26.yaml"
+        paper_cfg.write_text(yaml.safe_dump(CELL.raw))
         proc = procs.start(["coordinator", "--ros-args", "-r", "__ns:=/aliquot", "--params-file",
-                            str(root / "config" / "coordinator.yaml")], env=ros_env(), log=log)
+                            str(root / "config" / "coordinator.yaml"), "-p", f"cell_config:={paper_cfg}"],
+                           env=ros_env(), log=log)
         rclpy.init()
         probe = Probe()
         try:
