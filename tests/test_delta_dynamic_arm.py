@@ -16,7 +16,7 @@ from aliquot_delta_driver.emulator import ALARM_SERVO
 from aliquot_delta_driver.modbus_backend import ModbusBackend
 from aliquot_delta_driver.register_map import load_register_map
 from aliquot_delta_driver.sim_backend import SimBackend
-from aliquot_delta_driver.testing import find_test_poses, read_record, recheck_events, start_emulator
+from aliquot_delta_driver.testing import read_record, recheck_events, start_emulator
 from aliquot_delta_driver.validation import JOINT_NAMES, Limits, TrajectoryCommand
 from aliquot_msgs_py.testing import Processes
 from aliquot_planner.config import load_cell_config
@@ -31,7 +31,12 @@ LIMITS = (G.joint_min, G.joint_max)
 TICK_S = 1.0 / RM.device.tick_hz
 # A constant-speed joint line (a velocity step at 0.375 rad/s): the 10 W drives cannot follow the step, so
 # the dynamic model lags by tens of mrad while the kinematic servo (40 rad/s²) lags by ~2 mrad.
-MOVE = np.array([0.15, -0.10, 0.05])
+# The line runs along the delta's dosing work (small tubes toward the used tips, cell.yaml layout), which is
+# what the guard's dosing zone holds; its largest joint moves 0.15 rad.
+_TOOL = np.array([0.0, 0.0, G.tool_length])
+_Q_WORK = dk.ik(np.array([np.add(CELL.raw["layout"]["small_tubes_m"], _TOOL),
+                          np.add(CELL.raw["layout"]["used_tips_m"], _TOOL)]), G)[0]
+MOVE = 0.15 * (_Q_WORK[1] - _Q_WORK[0]) / np.max(np.abs(_Q_WORK[1] - _Q_WORK[0]))
 DURATION_S = 0.4
 
 
@@ -42,7 +47,7 @@ def guard(zones_dir):
 
 @pytest.fixture(scope="module")
 def q_in(guard):
-    q, _ = find_test_poses(guard, CELL, "dosing")
+    q = _Q_WORK[0]
     assert guard.check_path("delta", q + np.linspace(0, 1, 40)[:, None] * MOVE, "dosing").ok
     return q
 
