@@ -28,20 +28,18 @@ class SimVision(Node):
         super().__init__("sim_vision", **kwargs)
         SCHEMA.declare(self)
         v = lambda k: self.get_parameter(k).value  # noqa: E731
+        from aliquot_planner.config import load_cell_config
+        cell = load_cell_config(v("cell_config") or None)
         point = list(v("photo_point_m"))
         if len(point) != 3:
-            from aliquot_planner.config import load_cell_config
-            cell = load_cell_config(v("cell_config") or None)
             point = [float(x) for x in cell.raw["layout"]["photo_point_m"]]
         self.trigger = PhotoTrigger(tuple(point), float(v("tolerance_m")), float(v("rearm_m")), float(v("settle_s")))
         if v("tool_point") not in ("tube_mouth", "pose"):
             raise ValueError(f"tool_point must be 'tube_mouth' or 'pose', got {v('tool_point')!r}")
         self.tool_point = v("tool_point")
-        self.grip = (float(v("gripper_offset_m")), float(v("grip_below_mouth_m")))
-        self.geometry = None
-        if self.tool_point == "tube_mouth":
-            from aliquot_planner.config import load_cell_config
-            self.geometry = load_cell_config(v("cell_config") or None).aubo
+        # the gripper's geometry: cell.yaml aubo.payload, as the sequencer and the zones use it
+        self.grip = (cell.aubo.payload.gripper_length_m, cell.aubo.payload.grip_below_mouth_m)
+        self.geometry = cell.aubo if self.tool_point == "tube_mouth" else None
         if v("source") == "file":
             if not v("tubes_file"):
                 raise ValueError("source=file needs the parameter tubes_file")

@@ -2,17 +2,7 @@
 from aliquot_planner.paramschema import Param, Schema
 from aliquot_planner.vision.tubes import SeededModel
 
-
-def _grip_defaults() -> tuple[float, float]:
-    """The sequencer's gripper geometry defaults (CycleParams), so both place the tube the same way."""
-    from aliquot_planner.cell.params import CycleParams
-
-    p = CycleParams()
-    return float(p.gripper_offset_m), float(p.grip_below_mouth_m)
-
-
 _M = SeededModel()
-_GRIP = _grip_defaults()
 
 SCHEMA = Schema("sim_vision", (
     Param("source", "seeded", "where tubes come from: seeded (numpy Generator with seed) or file (tubes_file)",
@@ -29,9 +19,6 @@ SCHEMA = Schema("sim_vision", (
     Param("settle_s", 0.0, "IDLE at the point this long before the photograph", "s", 0.0, 60.0),
     Param("tool_point", "tube_mouth", "tube_mouth: the mouth from the status pose_m and the gripper geometry; "
           "pose: pose_m as it is", choices=("tube_mouth", "pose")),
-    Param("gripper_offset_m", _GRIP[0], "tube axis beyond the flange centre along the flange normal; must equal "
-          "the sequencer's", "m", 0.0, 1.0),
-    Param("grip_below_mouth_m", _GRIP[1], "the tube mouth above the grip; must equal the sequencer's", "m", 0.0, 0.5),
     Param("recheck_period_s", 0.1, "re-feed the last status so settle_s elapses without new messages", "s",
           0.01, 10.0),
     Param("surface_min_m", float(_M.surface_min_m), "liquid surface above the tube bottom, uniform from", "m",
