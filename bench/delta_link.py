@@ -102,7 +102,7 @@ def main() -> None:
                 from types import SimpleNamespace
                 return SimpleNamespace(ok=True, reason="", sample_index=None, link=None, cell=None)
         be = ModbusBackend(rm, transport="rtu", serial_port=pp.b, timeout_s=0.2, retries=1)
-        core = DriverCore(be, cell, Limits(cell.delta.joint_min, cell.delta.joint_max), CoreParams(), guard=_Pass())
+        core = DriverCore(be, cell, Limits(cell.delta.joint_min, cell.delta.joint_max, 3.0), CoreParams(), guard=_Pass())
         core.connect()
         core.start_loop()
         core.set_active(True)
@@ -113,7 +113,7 @@ def main() -> None:
         sp0 = be.stats().setpoints
         t0 = time.perf_counter()
         ok, why = core.submit_trajectory(TrajectoryCommand(["theta1", "theta2", "theta3"], pts,
-                                                           list(np.linspace(0.05, 1.0, 40) * 2.0), 0.0, "bench"))
+                                                           list(np.linspace(0.05, 1.0, 40) * 2.0), time.time(), "bench"))
         while core.motion is not None and time.perf_counter() - t0 < 10:
             time.sleep(0.01)
         el = time.perf_counter() - t0

@@ -26,18 +26,22 @@
     joint_signs: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     sim_q0_rad: [-2.3562, 0.6, -0.5, 0.0, 0.0, 0.0]   # sim arm start (paper convention): arm_model.READY_Q
     # --- rates ---
-    poll_rate_hz: 20.0             # controller reads, joint_states, fault detection
-    status_period_s: 0.5           # status republish period (also published on every change)
-    diagnostics_period_s: 1.0
+    state_rate_hz: 20.0            # controller reads, joint_states, fault detection, lease checks [Hz]
+    status_period_s: 0.5           # status republish period (also published on every change) [s]
+    diagnostics_period_s: 1.0      # [s]
     # --- motion and validation ---
     max_joint_speed_rad_s: 1.0     # cap on every joint's speed (also the v of moveJoint)
     max_joint_accel_rad_s2: 3.0    # a of moveJoint
     stop_accel_rad_s2: 6.0         # stopJoint deceleration
     max_points: 64                 # points per trajectory (each is one queued moveJoint)
-    max_age_s: 2.0                 # header.stamp older than this is stale (stamp 0 = now, accepted)
-    max_future_s: 0.5              # header.stamp later than now + this is refused
-    start_tolerance_rad: 0.35      # first point within this of the measured joints (per joint)
+    max_duration_s: 600.0          # longest trajectory [s]
+    max_stamp_age_s: 2.0           # header.stamp older than this is stale [s]
+    max_stamp_future_s: 0.5        # header.stamp later than now + this is refused [s]
+    allow_unstamped: false         # header.stamp 0 is refused (its age cannot be judged) unless true
+    start_tolerance_rad: 0.05      # a point at t = 0 stands for the measured joints: this close to them (per joint)
+    max_start_jump_rad: 0.35       # the first point (at any time) lies within this of the measured joints
     goal_tolerance_rad: 0.01       # final error for 'succeeded'
     startup_timeout_s: 10.0        # power on + brake release on enable
     auto_startup: true             # enable powers on and releases the brakes when needed
     completion_grace_s: 0.5        # idle controller this long after sending = motion finished
+    max_lease_s: 10.0              # longest control lease a commander may claim [s]

@@ -16,13 +16,16 @@
     tcp_port: 0                             # override the map's link.tcp_port (0 = the map's)
     stream_rate_hz: 100.0                   # setpoint streaming and control-loop rate [Hz]
     read_every: 2                           # read the arm's state every n-th control tick (state rate = stream_rate_hz / n)
-    state_rate_hz: 50.0                     # joint_states and status publish rate [Hz]
-    diagnostics_rate_hz: 2.0                # /diagnostics publish rate [Hz]
+    state_rate_hz: 50.0                     # joint_states publish rate, lease checks [Hz]
+    status_period_s: 0.02                   # status republish period (also published on every change) [s]
+    diagnostics_period_s: 0.5               # /diagnostics publish period [s]
     max_joint_speed_rad_s: 3.0              # joint speed limit between trajectory points [rad/s]
     max_start_jump_rad: 0.05                # largest allowed distance of the first point from the measured position [rad]
-    start_tolerance_rad: 0.01               # a point at t=0 must be this close to the measured position [rad]
-    max_stamp_age_s: 1.0                    # commands with an older header.stamp are stale (stamp 0 = now) [s]
+    start_tolerance_rad: 0.01               # a point at t = 0 stands for the measured position: this close to it [rad]
+    max_stamp_age_s: 1.0                    # commands with an older header.stamp are stale [s]
     max_stamp_future_s: 0.5                 # commands stamped further ahead are refused [s]
+    allow_unstamped: false                  # header.stamp 0 is refused (its age cannot be judged) unless true
+    max_lease_s: 10.0                       # longest control lease a commander may claim [s]
     max_points: 20000                       # largest trajectory
     max_duration_s: 120.0                   # longest trajectory [s]
     heartbeat_timeout_s: 0.5                # device heartbeat unchanged this long = FAULT [s]

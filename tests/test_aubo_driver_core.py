@@ -50,9 +50,10 @@ def make_core(emu, guard, scenario="dosing", carrying=None, **kw):
     return core
 
 
-def traj(points, dt=0.5, stamp=0.0, cid="1.0"):
+def traj(points, dt=0.5, stamp=None, cid="1.0"):
     return TrajectoryCommand(list(JOINT_NAMES), [list(map(float, p)) for p in points],
-                             [dt * (k + 1) for k in range(len(points))], stamp_s=stamp, command_id=cid)
+                             [dt * (k + 1) for k in range(len(points))], stamp_s=time.time() if stamp is None else stamp,
+                             command_id=cid)
 
 
 def run_until(core, pred, timeout=6.0):
@@ -109,7 +110,7 @@ def test_zone_refusal_sends_nothing(emu, guard, scenario):
     first, q_bad = bad_target(guard, scenario)
     out = core.handle_trajectory(traj([first, q_bad], dt=3.0))
     assert not out.accepted and out.result == "refused"
-    assert out.reason.startswith(f"zone guard ({scenario}") and "enters the" in out.reason
+    assert out.reason.startswith(f"zone check failed ({scenario}") and "enters the" in out.reason
     assert emu.motions() == []
     # The same path is a violation to the independent re-check too (the guard is not merely strict).
     assert core.last_result == "refused" and core.state == "IDLE"
@@ -265,8 +266,8 @@ def test_scenario_change_stops_a_motion_that_leaves_the_new_zone(emu, guard):
     out = core.handle_trajectory(traj(pts, dt=1.0))
     assert out.accepted, out.reason
     reason = core.set_scenario("dosing", None)
-    assert reason and "leaves it" in reason
-    assert core.last_result == "stopped" and core.state == "IDLE"
+    assert reason and "the rest of the motion fails its zone check" in reason
+    assert core.last_result == "aborted" and core.state == "IDLE"
     core.disconnect()
 
 

@@ -59,6 +59,8 @@ class Probe:
                                       qos.qos_for(names.AUBO_JOINT_STATES))
         self.enable_cli = self.node.create_client(SetBool, names.driver_service("aubo", "enable"))
         self.stop_cli = self.node.create_client(Trigger, names.driver_service("aubo", "stop"))
+        from aliquot_planner.guarded.client import ControlClient
+        self.control = ControlClient(self.node, ("aubo",), lease_s=10.0)  # the test thread spins it
         self.ex = SingleThreadedExecutor()
         self.ex.add_node(self.node)
 
@@ -70,6 +72,9 @@ class Probe:
 
     def last(self):
         return self.status[-1] if self.status else None
+
+    def claim(self):
+        return self.control.claim(spin=self.spin)
 
     def scenario(self, sc, carrying=None):
         self.scenario_pub.publish(payloads.Scenario(stamp_s=time.time(), scenario=sc,
@@ -94,7 +99,7 @@ class Probe:
                                                    time_from_start=Duration(sec=int(t),
                                                                             nanosec=int((t % 1) * 1e9))))
         self.traj_pub.publish(msg)
-        return f"{msg.header.stamp.sec}.{msg.header.stamp.nanosec}"
+        return payloads.command_id(msg.header.stamp)
 
     def transition(self, transition_id):
         """Drive the driver's lifecycle through aubo_driver/change_state (lifecycle_msgs)."""
@@ -153,8 +158,22 @@ def test_driver_over_dds(rcl, zones_dir, tmp_path):
             assert probe.wait(lambda: probe.last() is not None and probe.last().state == "DISABLED", 30.0), \
                 (tmp_path / "aubo_driver.log").read_text()[-3000:]
             assert probe.last().connected
-            # No scenario yet: enable works, motions are refused with that reason.
+            # Without control, enable is refused naming the lease; claimed: enable works. No scenario yet:
+            # motions are refused with that reason.
+            assert "no commander holds control" in probe.enable(True).message
+            assert probe.claim()[0]
             assert probe.enable(True).success
+            # A safety limit changed at run time is refused with the reason (never accepted and ignored).
+            from rcl_interfaces.srv import SetParameters
+            from rclpy.parameter import Parameter
+            pcli = probe.node.create_client(SetParameters, "aubo_driver/set_parameters")
+            assert pcli.wait_for_service(timeout_sec=10.0)
+            for v, why in ((0.1, "read-only after configure"), (-5.0, "finite number >= 0")):
+                fut = pcli.call_async(SetParameters.Request(
+                    parameters=[Parameter("max_joint_speed_rad_s", value=v).to_parameter_msg()]))
+                assert probe.wait(fut.done, 10.0)
+                res = fut.result().results[0]
+                assert not res.successful and why in res.reason, res.reason
             probe.send([Q0 + 0.02])
             assert probe.wait(lambda: any("no scenario" in r.reason for r in probe.rejected))
             probe.scenario("dosing")
@@ -187,7 +206,7 @@ def test_driver_over_dds(rcl, zones_dir, tmp_path):
             n_rej = len(probe.rejected)
             probe.send([first, q_bad], dt=3.0)
             assert probe.wait(lambda: len(probe.rejected) > n_rej)
-            assert probe.rejected[-1].reason.startswith("zone guard (dosing")
+            assert probe.rejected[-1].reason.startswith("zone check failed (dosing")
             assert probe.wait(lambda: probe.last().last_result == "refused")
             assert len(emu.motions()) == n_moves
 

@@ -121,7 +121,7 @@ def test_fuzzed_commands_never_put_an_out_of_zone_motion_on_the_wire(zones_dir):
                 core.stop("fuzz: next command")
             elif out.result == "aborted":
                 tally["aborted"] += 1
-            elif out.reason.startswith("zone guard"):
+            elif out.reason.startswith("zone check failed"):
                 tally["zone"] += 1
             else:
                 tally["other"] += 1

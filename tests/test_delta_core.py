@@ -41,7 +41,7 @@ def rig(guard, poses):
     dev.start()
     port = dev.serve_tcp()
     be = ModbusBackend(RM, transport="tcp", host="127.0.0.1", port=port, timeout_s=0.05, retries=1)
-    core = DriverCore(be, CELL, Limits(G.joint_min, G.joint_max), CoreParams(heartbeat_timeout_s=0.3,
+    core = DriverCore(be, CELL, Limits(G.joint_min, G.joint_max, 3.0), CoreParams(heartbeat_timeout_s=0.3,
                       reconnect_backoff_min_s=0.05, reconnect_backoff_max_s=0.4), guard=guard)
     try:
         core.connect()
@@ -68,7 +68,7 @@ def wait(pred, timeout=3.0):
 def traj(q_from, q_to, duration=0.6, n=6, cid="1.000000000"):
     s = np.linspace(1.0 / n, 1.0, n)
     pts = [list(np.asarray(q_from) + f * (np.asarray(q_to) - np.asarray(q_from))) for f in s]
-    return TrajectoryCommand(list(JOINT_NAMES), pts, list(s * duration), 0.0, cid)
+    return TrajectoryCommand(list(JOINT_NAMES), pts, list(s * duration), time.time(), cid)
 
 
 def test_a_motion_runs_and_the_measured_joints_follow(rig, guard):
@@ -95,7 +95,7 @@ def test_an_out_of_zone_motion_is_refused_and_nothing_reaches_the_arm(rig, poses
     _, q_out = poses
     q0 = np.array(core.device.theta)
     before = len(dev.setpoints)
-    cmd = TrajectoryCommand(list(JOINT_NAMES), [list(q0 + 0.01), list(q_out)], [0.1, 3.0], 0.0, "8.0")
+    cmd = TrajectoryCommand(list(JOINT_NAMES), [list(q0 + 0.01), list(q_out)], [0.1, 3.0], time.time(), "8.0")
     ok, why = core.submit_trajectory(cmd)
     assert not ok and "zone check failed (dosing)" in why
     assert core.last_result == "refused" and core.last_command == "8.0"
@@ -110,7 +110,7 @@ def test_cartesian_target_takes_the_same_checked_path(rig, poses):
 
     p0, _ = dk.fk(np.array(core.device.theta), G)
     tip = platform_to_tool_tip(p0, G) + np.array([0.01, 0.0, -0.01])
-    ok, why = core.submit_cartesian(tip, 0.0, "9.0")
+    ok, why = core.submit_cartesian(tip, time.time(), "9.0")
     assert ok, why
     assert wait(lambda: core.motion is None, 3.0) and core.last_result == "succeeded"
     p1, _ = dk.fk(np.array(core.device.theta), G)
@@ -118,9 +118,9 @@ def test_cartesian_target_takes_the_same_checked_path(rig, poses):
     _, q_out = poses
     pout, _ = dk.fk(q_out, G)
     before = len(dev.setpoints)
-    ok, why = core.submit_cartesian(platform_to_tool_tip(pout, G), 0.0, "9.1")
+    ok, why = core.submit_cartesian(platform_to_tool_tip(pout, G), time.time(), "9.1")
     assert not ok and "zone" in why and len(dev.setpoints) == before
-    ok, why = core.submit_cartesian(tip, 0.0, "9.2", frame_id="world")
+    ok, why = core.submit_cartesian(tip, time.time(), "9.2", frame_id="world")
     assert not ok and "frame_id" in why
 
 
@@ -248,7 +248,7 @@ def test_a_crc_error_on_rtu_faults_and_enable_recovers(guard, poses):
         dev.start()
         dev.serve_serial(pp.a)
         be = ModbusBackend(RM, transport="rtu", serial_port=pp.b, timeout_s=0.1, retries=1)
-        core = DriverCore(be, CELL, Limits(G.joint_min, G.joint_max), CoreParams(), guard=guard)
+        core = DriverCore(be, CELL, Limits(G.joint_min, G.joint_max, 3.0), CoreParams(), guard=guard)
         try:
             core.connect()
             core.start_loop()

@@ -50,11 +50,11 @@ def q_in(guard):
 def _line(q0, n=10, cid="11.000000001", move=MOVE):
     """A straight joint line q0 -> q0 + move at constant speed over DURATION_S, n knots."""
     f = np.linspace(1.0 / n, 1.0, n)
-    return TrajectoryCommand(list(JOINT_NAMES), [list(q0 + x * move) for x in f], list(f * DURATION_S), 0.0, cid)
+    return TrajectoryCommand(list(JOINT_NAMES), [list(q0 + x * move) for x in f], list(f * DURATION_S), time.time(), cid)
 
 
 def _core(backend, guard) -> DriverCore:
-    return DriverCore(backend, CELL, Limits(G.joint_min, G.joint_max),
+    return DriverCore(backend, CELL, Limits(G.joint_min, G.joint_max, 3.0),
                       CoreParams(heartbeat_timeout_s=0.5, settle_timeout_s=3.0), guard=guard)
 
 
@@ -218,7 +218,7 @@ def test_the_node_reports_the_tracking_error_in_diagnostics_and_status(tmp_path,
         node_proc = procs.start(
             ["delta_driver", "--ros-args", "-r", "__ns:=/aliquot", "--params-file", params,
              "-p", "backend:=sim", "-p", "arm_model:=dynamic", "-p", "autostart:=true",
-             "-p", f"zones_dir:={zones_dir}", "-p", "diagnostics_rate_hz:=5.0",
+             "-p", f"zones_dir:={zones_dir}", "-p", "diagnostics_period_s:=0.2",
              "-p", "sim_initial_theta_rad:=[" + ",".join(f"{v:.6f}" for v in q_in) + "]"],
             env=ros_env(), log=tmp_path / "node.log")
         rclpy.init()
@@ -238,8 +238,11 @@ def test_the_node_reports_the_tracking_error_in_diagnostics_and_status(tmp_path,
             def until(pred, timeout):
                 return wait_for(pred, timeout, spin=lambda: ex.spin_once(timeout_sec=0.02))
 
-            scen.publish(payloads.Scenario(stamp_s=time.time(), scenario="dosing", reason="test").to_msg())
+            from aliquot_planner.guarded.client import ControlClient
+            ctl = ControlClient(node, ("delta",), lease_s=10.0)
             assert until(lambda: status and status[-1].state == "DISABLED", 25), (tmp_path / "node.log").read_text()
+            assert ctl.claim(spin=lambda: ex.spin_once(timeout_sec=0.02))[0]   # scenario and enable: the holder's
+            scen.publish(payloads.Scenario(stamp_s=time.time(), scenario="dosing", reason="test").to_msg())
             cli = node.create_client(SetBool, names.absolute(names.driver_service("delta", "enable")))
             assert until(cli.service_is_ready, 10)
             fut = cli.call_async(SetBool.Request(data=True))

@@ -61,7 +61,7 @@ class Rig:
         self.dev.start()
         port = self.dev.serve_tcp()
         be = ModbusBackend(RM, transport="tcp", host="127.0.0.1", port=port, timeout_s=0.2, retries=1)
-        self.core = DriverCore(be, CELL, Limits(G.joint_min, G.joint_max), CoreParams(), guard=guard)
+        self.core = DriverCore(be, CELL, Limits(G.joint_min, G.joint_max, 3.0), CoreParams(), guard=guard)
         self.core.connect()
         self.core.start_loop()
         self.core.set_active(True)
@@ -110,7 +110,7 @@ def run_one(r: Rig, c) -> None:
         goal = q + frac * (r.q_out - q)
         f = np.arange(1, n + 1) / n
         pts = [list(q + x * (goal - q)) for x in f]
-        ok, why = core.submit_trajectory(TrajectoryCommand(list(JOINT_NAMES), pts, list(f * duration), 0.0, "tw"))
+        ok, why = core.submit_trajectory(TrajectoryCommand(list(JOINT_NAMES), pts, list(f * duration), time.time(), "tw"))
     elif kind == "relative":
         _, nm, first, t0, steps, s = c
         q = np.asarray(core.snapshot()["theta"])

@@ -63,6 +63,8 @@ class Graph:
         self.scenario_pub = n.create_publisher(String, names.SCENARIO, qos.LATCHED_QOS)
         self.traj_pub = n.create_publisher(JointTrajectory, names.DELTA_TRAJECTORY, qos.STATE_QOS)
         self.cart_pub = n.create_publisher(PointStamped, names.DELTA_CARTESIAN_TARGET, qos.STATE_QOS)
+        from aliquot_planner.guarded.client import ControlClient
+        self.control = ControlClient(n, ("delta",), lease_s=10.0)  # renewed while the test thread spins
         self.ex = SingleThreadedExecutor()
         self.ex.add_node(n)
         self.JointTrajectory, self.PointStamped = JointTrajectory, PointStamped
@@ -91,7 +93,11 @@ class Graph:
         return self.call(ChangeState, "delta_driver/change_state", req, timeout=30.0).success
 
     def enable(self, on=True):
+        """Claim control (the driver takes enable only from the holder), then enable."""
         from std_srvs.srv import SetBool
+
+        if on:
+            self.control.claim(spin=self.spin)
 
         return self.call(SetBool, names.driver_service("delta", "enable"), SetBool.Request(data=on))
 
@@ -158,11 +164,16 @@ def test_node_over_rtu_to_the_emulator(tmp_path, zones_dir, poses):
             def log():
                 return (tmp_path / "node.log").read_text()
             assert g.until(lambda: g.last() is not None and g.last().state == "UNCONFIGURED", 20), log()
-            g.scenario("dosing")
             assert g.transition(Transition.TRANSITION_CONFIGURE), log()
             assert g.until(lambda: g.last().state == "INACTIVE" and g.last().connected), g.last()
             assert g.transition(Transition.TRANSITION_ACTIVATE)
             assert g.until(lambda: g.last().state == "DISABLED")
+            # Without control: refused naming the lease; claimed, the scenario is taken.
+            cid = g.trajectory(*_line(q_in, q_in + 0.02))
+            assert g.until(lambda: g.last().last_command == cid and g.last().last_result == "refused")
+            assert "no commander holds control" in g.last().last_reason
+            assert g.control.claim(spin=g.spin)[0]
+            g.scenario("dosing")
             # Not enabled: refused, nothing on the wire.
             pts, ts = _line(q_in, q_in + 0.02)
             cid = g.trajectory(pts, ts)
@@ -256,9 +267,10 @@ def test_sim_backend_autostart(tmp_path, zones_dir, poses):
                            env=ros_env(), log=tmp_path / "node.log")
         g = Graph()
         try:
-            g.scenario("interaction")
             assert g.until(lambda: g.last() is not None and g.last().state == "DISABLED", 25), \
                 (tmp_path / "node.log").read_text()
+            assert g.control.claim(spin=g.spin)[0]
+            g.scenario("interaction")
             assert g.last().extra["backend"] == "sim"
             assert g.enable(True).success
             assert g.until(lambda: g.last().state == "IDLE" and g.last().scenario == "interaction")

@@ -53,12 +53,16 @@ def robot_topic(robot: str, leaf: str) -> str:
     return f"{robot}/{leaf}"
 
 
+DRIVER_SERVICES = ("enable", "stop", "claim_control")
+
+
 def driver_service(robot: str, leaf: str) -> str:
-    """`<robot>_driver/<leaf>`: the drivers' services, leaf 'enable' (SetBool) or 'stop' (Trigger)."""
+    """`<robot>_driver/<leaf>`: the drivers' services, leaf 'enable' (SetBool), 'stop' (Trigger) or
+    'claim_control' (rcl_interfaces/SetParametersAtomically: holder, lease_s, release)."""
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; expected one of {ROBOTS}")
-    if leaf not in ("enable", "stop"):
-        raise ValueError(f"unknown driver service {leaf!r}; expected 'enable' or 'stop'")
+    if leaf not in DRIVER_SERVICES:
+        raise ValueError(f"unknown driver service {leaf!r}; expected one of {DRIVER_SERVICES}")
     return f"{robot}_driver/{leaf}"
 
 

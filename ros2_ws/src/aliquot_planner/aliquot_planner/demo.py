@@ -191,14 +191,21 @@ class Cell:
         from std_srvs.srv import SetBool
 
         from aliquot_msgs_py import names
+        from aliquot_planner.guarded.client import ControlClient
 
         cli = self._client(SetBool, names.absolute(names.driver_service(robot, "enable")))
         if not cli.wait_for_service(timeout_sec=timeout):
             return False, "enable service not available"
+        # The driver arms only for its control's holder: claim, enable, hand control back (to the sequencer).
+        ctl = self._clients.setdefault(("control", robot), ControlClient(self.node, (robot,), lease_s=2.0))
+        ok, why = ctl.claim(timeout=timeout)
+        if not ok:
+            return False, f"control not granted: {why}"
         fut = cli.call_async(SetBool.Request(data=True))
         deadline = time.monotonic() + timeout
         while not fut.done() and time.monotonic() < deadline:
             time.sleep(0.02)
+        ctl.release(timeout=timeout)
         if not fut.done():
             return False, "enable did not answer"
         return bool(fut.result().success), str(fut.result().message)

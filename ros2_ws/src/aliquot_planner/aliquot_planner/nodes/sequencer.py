@@ -46,6 +46,7 @@ from aliquot_planner.cell import cycle as cy
 from aliquot_planner.cell import joints
 from aliquot_planner.cell.experiments import load_setup
 from aliquot_planner.config import load_cell_config, repo_root
+from aliquot_planner.guarded.client import ControlClient
 from aliquot_planner.kinematics import aubo as ak
 
 FINAL = ("succeeded", "refused", "aborted", "stopped")
@@ -138,6 +139,9 @@ class Sequencer(Node):
                                  callback_group=self._cb)
         self.stop_cli = {r: self.create_client(Trigger, names.driver_service(r, "stop"), callback_group=self._cb)
                          for r in names.ROBOTS}
+        # Single point of control (aliquot_planner.guarded): the drivers take scenarios and motions only from
+        # the lease holder; claimed at each run's start, renewed by the client's timer while this node spins.
+        self.control = ControlClient(self, names.ROBOTS, lease_s=2.0, callback_group=self._cb)
         for leaf, fn in (("start", self._srv_start), ("pause", self._srv_pause), ("resume", self._srv_resume),
                          ("stop", self._srv_stop)):
             self.create_service(Trigger, f"sequencer/{leaf}", fn, callback_group=self._cb)
@@ -267,6 +271,9 @@ class Sequencer(Node):
         try:
             self._wait(lambda: True if all(r in self.status for r in names.ROBOTS) else None,
                        float(self.p("event_timeout_s")), "for both drivers' status")
+            ok, why = self.control.claim(timeout=float(self.p("event_timeout_s")))
+            if not ok:
+                raise CycleAborted(f"control of the drivers not granted: {why}")
             self._set_scenario("interaction", None)
             self._line_table()
         except (CycleAborted, joints.JointError) as exc:
