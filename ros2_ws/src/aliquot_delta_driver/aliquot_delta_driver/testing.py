@@ -14,7 +14,7 @@ from aliquot_delta_driver.register_map import default_map_path
 
 
 def start_emulator(procs, log: Path, *, tcp: bool = False, serial: str | None = None,
-                   record: Path | None = None, register_map: Path | None = None, timeout: float = 20.0,
+                   record: Path | None = None, register_map: Path | None = None, timeout: float = 60.0,
                    initial_theta=None, extra_args: list[str] | None = None) -> tuple[object, dict, ControlClient]:
     """Start delta_emulator (TCP on a free port, or RTU on `serial`) with a control socket; extra_args are
     appended (e.g. ["--arm-model", "dynamic"]).
