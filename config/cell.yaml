@@ -253,3 +253,22 @@ timing:
   tip_descent_m: 0.030               # descent onto a tip / into the tip drop at the approach speed, and back up
   tip_drop_s: 0.50                   # ejecting the used tip
   tip_pick_s: 0.80                   # pressing a new tip on
+
+safety:
+  # The drivers' interference check in `interaction` (aliquot_planner.guarded.separation) and the contact
+  # monitor's interlock. Not a zone section: changing it does not rebuild the zones artifact.
+  min_separation_m: 0.010           # least clearance between any link of the two robots, payload included, outside
+                                    # the meeting: the link radii already carry 10 mm of clearance each; 10 mm more
+                                    # keeps a measured gap of 0 (contact) a full centimetre beyond what is accepted
+  meeting_corridor_radius_m: 0.04   # the meeting: the delta's tool and the held tube are exempt from each other
+                                    # only while both are this close (horizontally) to the line of interaction
+                                    # (layout: photo_point_m along interaction_direction); the tube's radius
+                                    # (16.5 mm) + the tool's (35 mm) less the pipette's insertion is below this
+  peer_state_max_age_s: 0.5         # the other robot's joint_states older than this: no switch, no interaction
+                                    # motion (10 periods of the AUBO's 20 Hz; the growth uses the actual age)
+  scenario_confirm_timeout_s: 2.0   # a two-phase switch unconfirmed by the other driver this long is refused
+  # What each robot's links can travel before it stops, the growth of the other robot in the check:
+  # link_speed_m_s x (state age + stop_time_s). Each driver also keeps its own links at or below its
+  # link_speed_m_s in `interaction`, so the other's growth holds.
+  link_speed_m_s: {delta: 0.5, aubo: 0.5}
+  stop_time_s: {delta: 0.10, aubo: 0.20}   # delta: 4 rad/s at 40 rad/s^2; AUBO: 1 rad/s at stop_accel 6 rad/s^2

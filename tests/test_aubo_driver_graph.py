@@ -19,6 +19,7 @@ from aliquot_aubo_driver.testing import EmulatorProcess, clear_pose, independent
 from aliquot_msgs_py import diagnostics, names, payloads, qos
 from aliquot_msgs_py.testing import Processes, ros_env, wait_for
 from aliquot_planner.config import load_cell_config, repo_root
+from aliquot_planner.guarded.testing import start_peer
 from aliquot_planner.kinematics import aubo as ak
 from aliquot_planner.kinematics.aubo import JOINT_NAMES
 
@@ -60,7 +61,7 @@ class Probe:
         self.enable_cli = self.node.create_client(SetBool, names.driver_service("aubo", "enable"))
         self.stop_cli = self.node.create_client(Trigger, names.driver_service("aubo", "stop"))
         from aliquot_planner.guarded.client import ControlClient
-        self.control = ControlClient(self.node, ("aubo",), lease_s=10.0)  # the test thread spins it
+        self.control = ControlClient(self.node, ("aubo", "delta"), lease_s=10.0)  # the test thread spins it
         self.ex = SingleThreadedExecutor()
         self.ex.add_node(self.node)
 
@@ -73,8 +74,14 @@ class Probe:
     def last(self):
         return self.status[-1] if self.status else None
 
-    def claim(self):
-        return self.control.claim(spin=self.spin)
+    def claim(self, timeout=60.0):
+        """Claim both drivers (the delta peer may still be starting)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            ok, why = self.control.claim(spin=self.spin)
+            if ok or time.monotonic() > deadline:
+                return ok, why
+            self.wait(lambda: False, 0.5)
 
     def scenario(self, sc, carrying=None):
         self.scenario_pub.publish(payloads.Scenario(stamp_s=time.time(), scenario=sc,
@@ -148,6 +155,7 @@ def test_driver_over_dds(rcl, zones_dir, tmp_path):
         emu.start()
         try:
             node, _ = start_driver(procs, emu.port, tmp_path, zones_dir, extra_env=creds, autostart=False)
+            start_peer(procs, "delta", tmp_path / "delta_peer.log", zones_dir)   # the other robot (sim)
             probe = Probe()
             assert probe.wait(lambda: probe.last() is not None and probe.last().state == "UNCONFIGURED", 30.0)
             assert not probe.enable(True).success                      # not active: refused

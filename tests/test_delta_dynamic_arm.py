@@ -221,6 +221,8 @@ def test_the_node_reports_the_tracking_error_in_diagnostics_and_status(tmp_path,
              "-p", f"zones_dir:={zones_dir}", "-p", "diagnostics_period_s:=0.2",
              "-p", "sim_initial_theta_rad:=[" + ",".join(f"{v:.6f}" for v in q_in) + "]"],
             env=ros_env(), log=tmp_path / "node.log")
+        from aliquot_planner.guarded.testing import start_peer
+        start_peer(procs, "aubo", tmp_path / "aubo_peer.log", zones_dir)   # the other robot (sim)
         rclpy.init()
         node = rclpy.create_node("delta_dynamic_test", namespace=names.NAMESPACE)
         ex = SingleThreadedExecutor()
@@ -239,9 +241,10 @@ def test_the_node_reports_the_tracking_error_in_diagnostics_and_status(tmp_path,
                 return wait_for(pred, timeout, spin=lambda: ex.spin_once(timeout_sec=0.02))
 
             from aliquot_planner.guarded.client import ControlClient
-            ctl = ControlClient(node, ("delta",), lease_s=10.0)
+            ctl = ControlClient(node, ("delta", "aubo"), lease_s=10.0)
             assert until(lambda: status and status[-1].state == "DISABLED", 25), (tmp_path / "node.log").read_text()
-            assert ctl.claim(spin=lambda: ex.spin_once(timeout_sec=0.02))[0]   # scenario and enable: the holder's
+            # scenario and enable: the holder's (both drivers: the switch is two-phase)
+            assert until(lambda: ctl.claim(spin=lambda: ex.spin_once(timeout_sec=0.02))[0], 60)
             scen.publish(payloads.Scenario(stamp_s=time.time(), scenario="dosing", reason="test").to_msg())
             cli = node.create_client(SetBool, names.absolute(names.driver_service("delta", "enable")))
             assert until(cli.service_is_ready, 10)

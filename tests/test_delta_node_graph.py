@@ -23,6 +23,7 @@ from aliquot_delta_driver.testing import (
 from aliquot_msgs_py import diagnostics, names, payloads, qos
 from aliquot_msgs_py.testing import Processes, ros_env, wait_for
 from aliquot_planner.config import load_cell_config, repo_root
+from aliquot_planner.guarded.testing import start_peer
 from aliquot_planner.zones.guard import ZoneGuard
 
 pytestmark = pytest.mark.ros
@@ -64,7 +65,7 @@ class Graph:
         self.traj_pub = n.create_publisher(JointTrajectory, names.DELTA_TRAJECTORY, qos.STATE_QOS)
         self.cart_pub = n.create_publisher(PointStamped, names.DELTA_CARTESIAN_TARGET, qos.STATE_QOS)
         from aliquot_planner.guarded.client import ControlClient
-        self.control = ControlClient(n, ("delta",), lease_s=10.0)  # renewed while the test thread spins
+        self.control = ControlClient(n, ("delta", "aubo"), lease_s=10.0)  # renewed while the test thread spins
         self.ex = SingleThreadedExecutor()
         self.ex.add_node(n)
         self.JointTrajectory, self.PointStamped = JointTrajectory, PointStamped
@@ -92,12 +93,21 @@ class Graph:
         req.transition.id = tid
         return self.call(ChangeState, "delta_driver/change_state", req, timeout=30.0).success
 
+    def claim(self, timeout=60.0):
+        """Claim both drivers (the aubo peer may still be starting)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            ok, why = self.control.claim(spin=self.spin)
+            if ok or time.monotonic() > deadline:
+                return ok, why
+            self.until(lambda: False, 0.5)
+
     def enable(self, on=True):
         """Claim control (the driver takes enable only from the holder), then enable."""
         from std_srvs.srv import SetBool
 
         if on:
-            self.control.claim(spin=self.spin)
+            self.claim()
 
         return self.call(SetBool, names.driver_service("delta", "enable"), SetBool.Request(data=on))
 
@@ -159,6 +169,7 @@ def test_node_over_rtu_to_the_emulator(tmp_path, zones_dir, poses):
                             "-p", "link_timeout_s:=0.3", "-p", "link_retries:=2",
                             "-p", "backend:=modbus", "-p", "transport:=rtu", "-p", f"serial_port:={pp.b}",
                             "-p", f"zones_dir:={zones_dir}"], env=ros_env(), log=tmp_path / "node.log")
+        start_peer(procs, "aubo", tmp_path / "aubo_peer.log", zones_dir)   # the other robot (sim)
         g = Graph()
         try:
             def log():
@@ -172,7 +183,7 @@ def test_node_over_rtu_to_the_emulator(tmp_path, zones_dir, poses):
             cid = g.trajectory(*_line(q_in, q_in + 0.02))
             assert g.until(lambda: g.last().last_command == cid and g.last().last_result == "refused")
             assert "no commander holds control" in g.last().last_reason
-            assert g.control.claim(spin=g.spin)[0]
+            assert g.claim()[0]
             g.scenario("dosing")
             # Not enabled: refused, nothing on the wire.
             pts, ts = _line(q_in, q_in + 0.02)
@@ -265,11 +276,12 @@ def test_sim_backend_autostart(tmp_path, zones_dir, poses):
                             "-p", f"sim_record:={record}",
                             "-p", "sim_initial_theta_rad:=[" + ",".join(f"{v:.6f}" for v in poses[0]) + "]"],
                            env=ros_env(), log=tmp_path / "node.log")
+        start_peer(procs, "aubo", tmp_path / "aubo_peer.log", zones_dir)   # the other robot (sim)
         g = Graph()
         try:
             assert g.until(lambda: g.last() is not None and g.last().state == "DISABLED", 25), \
                 (tmp_path / "node.log").read_text()
-            assert g.control.claim(spin=g.spin)[0]
+            assert g.claim()[0]
             g.scenario("interaction")
             assert g.last().extra["backend"] == "sim"
             assert g.enable(True).success
@@ -277,7 +289,8 @@ def test_sim_backend_autostart(tmp_path, zones_dir, poses):
             q0 = np.array(g.last().joint_positions_rad)
             cid = g.trajectory(*_line(q0, q0 + 0.01))
             assert np.allclose(q0, poses[0], atol=1e-5)
-            assert g.until(lambda: g.last().last_command == cid and g.last().last_result == "succeeded", 5), g.last()
+            assert g.until(lambda: g.last().last_command == cid and g.last().last_result == "succeeded", 5), \
+                    (g.last().last_command, cid, g.last().last_result, g.last().last_reason)
             assert np.allclose(g.last().joint_positions_rad, q0 + 0.01, atol=2e-3)
             assert node.poll() is None
         finally:

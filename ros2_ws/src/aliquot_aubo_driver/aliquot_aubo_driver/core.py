@@ -57,14 +57,15 @@ class DriverCore(GuardedCore):
 
     def __init__(self, backend: AuboBackend, guard, geometry, *, base=None, params: CoreParams | None = None,
                  guard_error: str | None = None, clock: SteadyWallClock | None = None, cell_q_min=None,
-                 cell_q_max=None) -> None:
+                 cell_q_max=None, safety=None, separation=None) -> None:
         self.g = geometry
         self.base = np.zeros(3) if base is None else np.asarray(base, float)
         self.p = params or CoreParams()
         self.cell_q_min = np.asarray(cell_q_min if cell_q_min is not None else geometry.joint_min, float)
         self.cell_q_max = np.asarray(cell_q_max if cell_q_max is not None else geometry.joint_max, float)
         self.ctrl_limits: ControllerLimits | None = None
-        super().__init__(backend, guard, self.validation_limits(), clock=clock, guard_error=guard_error)
+        super().__init__(backend, guard, self.validation_limits(), clock=clock, guard_error=guard_error,
+                         safety=safety, separation=separation)
         self.lifecycle_active = True      # the node deactivates it; a bare core (tests, benches) is active
         self._active_path: np.ndarray | None = None
         self._active_sent_at = 0.0
@@ -184,8 +185,8 @@ class DriverCore(GuardedCore):
         q_now = self.snapshot.q if self.snapshot is not None else self._active_path[0]
         return np.vstack([q_now[None, :], self._active_path])
 
-    def _guard_carrying(self):
-        return self.carrying
+    def _carrying_for(self, carrying):
+        return carrying
 
     # ----------------------------------------------------------------- polling
     def poll(self) -> RobotSnapshot | None:
@@ -205,6 +206,12 @@ class DriverCore(GuardedCore):
                 self._set_fault(f"controller reports robot mode {snap.robot_mode}, safety {snap.safety_mode}"
                                 f"{', collision' if snap.collision else ''}")
                 return snap
+            if self.running is not None and self.scenario == "interaction":
+                why = self.separation_refusal(snap.q[None, :], "interaction")   # the measured pose, each poll
+                if why:
+                    self.stop(why)
+                    self.last_result = "aborted"
+                    return snap
             if self.running is not None and self._active_path is not None:
                 if snap.exec_id != -1 or not snap.steady:
                     self._seen_busy = True

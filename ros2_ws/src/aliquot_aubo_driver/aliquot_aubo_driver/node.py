@@ -86,7 +86,8 @@ class AuboDriverNode(GuardedDriverNode):
         jm = JointMap(tuple(float(x) for x in p["joint_offsets_rad"]), tuple(float(x) for x in p["joint_signs"]))
         backend = make_backend(p["backend"], p, jm)
         params = CoreParams(**{k: p[k] for k in CoreParams.__dataclass_fields__})
-        return DriverCore(backend, guard, cell.aubo, base=base, params=params)
+        return DriverCore(backend, guard, cell.aubo, base=base, params=params, safety=self.safety_of(cell),
+                          separation=self.separation_of(cell, guard))
 
     @staticmethod
     def _base_of(guard, zones_dir: Path):

@@ -58,8 +58,10 @@ class DriverCore(GuardedCore):
     joint_names = JOINT_NAMES
 
     def __init__(self, backend: DeltaBackend, cell: CellConfig, limits: Limits, params: CoreParams,
-                 guard=None, clock: SteadyWallClock | None = None, guard_error: str | None = None):
-        super().__init__(backend, guard, limits, clock=clock, guard_error=guard_error)
+                 guard=None, clock: SteadyWallClock | None = None, guard_error: str | None = None, safety=None,
+                 separation=None):
+        super().__init__(backend, guard, limits, clock=clock, guard_error=guard_error, safety=safety,
+                         separation=separation)
         self.cell = cell
         self.params = params
         self.motion: ActiveMotion | None = None
@@ -223,6 +225,11 @@ class DriverCore(GuardedCore):
                 due = min(int((now - m.t0) * self.params.stream_rate_hz), len(m.setpoints) - 1)
                 if m.next_index <= due and m.next_index < len(m.setpoints):
                     setpoint = m.setpoints[due]
+                    why = self.separation_refusal(setpoint[None, :], self.scenario)  # each streamed setpoint
+                    if why:
+                        self._finish("aborted", why)
+                        self._hw_stop()
+                        return
                     m.next_index = due + 1
                     self.seq = (self.seq + 1) & 0xFFFF
             # Streaming: a setpoint every tick, the state every read_every-th tick. Idle: the heartbeat and

@@ -76,7 +76,8 @@ class DeltaDriverNode(GuardedDriverNode):
                 "stream_rate_hz", "heartbeat_timeout_s", "settle_timeout_s", "goal_tolerance_rad",
                 "cartesian_speed_m_s", "reconnect_backoff_min_s", "reconnect_backoff_max_s")},
                                 read_every=max(1, int(self.p("read_every"))))
-            core = DriverCore(backend, cell, limits, params, guard=guard)
+            core = DriverCore(backend, cell, limits, params, guard=guard, safety=self.safety_of(cell),
+                              separation=self.separation_of(cell, guard))
             core.connect()
         except Exception:
             backend.close()

@@ -18,6 +18,7 @@ import numpy as np
 
 from aliquot_planner.guarded.clock import SteadyWallClock
 from aliquot_planner.guarded.control import ControlLease
+from aliquot_planner.guarded.peer import PeerState, SafetyParams, other_robot
 from aliquot_planner.guarded.validation import (
     CommandRejected,
     Limits,
@@ -53,7 +54,8 @@ class GuardedCore:
     joint_names: tuple[str, ...] = ()
 
     def __init__(self, backend, guard, limits: Limits, *, clock: SteadyWallClock | None = None,
-                 guard_error: str | None = None, max_lease_s: float = 10.0) -> None:
+                 guard_error: str | None = None, max_lease_s: float = 10.0, safety: SafetyParams | None = None,
+                 separation=None) -> None:
         self.backend = backend
         self.guard = guard
         self.guard_error = guard_error
@@ -75,6 +77,12 @@ class GuardedCore:
         self.counts = {"accepted": 0, "refused": 0, "succeeded": 0, "aborted": 0, "stopped": 0, "faults": 0,
                        "guard_checks": 0}
         self.guard_time_s = 0.0
+        self.safety = safety or SafetyParams()
+        self.separation = separation          # SeparationCheck (None: no interference check possible)
+        self.peer = PeerState(other_robot(self.robot)) if self.robot in ("delta", "aubo") else PeerState("")
+        self.switch: dict | None = None         # the scenario switch this driver waits on (two-phase)
+        self.switch_answer: dict | None = None  # this driver's answer to the latest request (in its status)
+        self.sep_time_s = 0.0
 
     # ----------------------------------------------------------------- hooks (the driver's own)
     @property
@@ -116,9 +124,12 @@ class GuardedCore:
         """The running motion's path still ahead, from the measured position (K, n), or None."""
         return None
 
-    def _guard_carrying(self) -> str | None:
-        """What the guard's links include (the AUBO's payload; None for the delta)."""
+    def _carrying_for(self, carrying: str | None) -> str | None:
+        """What the guard's links include for a scenario's carrying (the AUBO's payload; None for the delta)."""
         return None
+
+    def _guard_carrying(self) -> str | None:
+        return self._carrying_for(self.carrying)
 
     # ----------------------------------------------------------------- state
     def state_name(self) -> str:
@@ -269,6 +280,127 @@ class GuardedCore:
             self.last_result = "aborted"
             return reason
 
+    # ----------------------------------------------------------------- the other robot
+    def _inside(self, scenario: str, carrying: str | None) -> str | None:
+        """Why this robot (where it is, and the rest of a running motion) is not inside scenario's limits."""
+        if self.guard is None:
+            return f"no zones loaded ({self.guard_error or 'none'})"
+        path = self._remaining_path()
+        if path is None:
+            q = self._measured_q()
+            if q is None:
+                return "no measured position"
+            path = np.asarray(q, float)[None, :]
+        res = self._guard_check(path, scenario, self._carrying_for(carrying))
+        return None if res.ok else res.reason
+
+    def request_scenario(self, scenario: str, carrying: str | None, request: str, sender: str | None,
+                         others: list[str] | None = None) -> str | None:
+        """Phase 1 of a two-phase switch (README): answer whether this robot is inside the new scenario's
+        limits; adopt only once the other driver has answered yes for its robot. Returns a refusal or None."""
+        if scenario not in SCENARIOS or carrying not in CARRYING:
+            raise ValueError(f"bad scenario {scenario!r} / carrying {carrying!r}")
+        with self.lock:
+            why = self.control.refusal(sender, others) if sender != "*" else None
+            if why:
+                self.events.append(f"refused scenario {scenario}: {why}")
+                return f"scenario {scenario} refused: {why}"
+            answer = {"request": request, "scenario": scenario, "carrying": carrying, "ok": True, "reason": ""}
+            stale = self.peer.stale(self.clock.monotonic(), self.safety.peer_state_max_age_s)
+            own = None if stale else self._inside(scenario, carrying)
+            if stale or own:
+                answer.update(ok=False, reason=stale or f"the {self.robot} robot is not inside {scenario}: {own}")
+                self.switch_answer, self.switch = answer, None
+                self.events.append(f"refused scenario {scenario}: {answer['reason']}")
+                return f"scenario switch to {scenario} refused: {answer['reason']} ({self.scenario} stays)"
+            self.switch_answer = answer
+            self.switch = {**answer, "t": self.clock.monotonic()}
+            return self._try_adopt()
+
+    def _try_adopt(self) -> str | None:
+        """Phase 2: adopt when the other driver answered yes to the same request; refuse when it said no."""
+        sw, pa = self.switch, self.peer.switch
+        if sw is None or not pa or pa.get("request") != sw["request"] or pa.get("scenario") != sw["scenario"] \
+                or pa.get("carrying") != sw["carrying"]:
+            return None
+        self.switch = None
+        if not pa.get("ok"):
+            reason = f"scenario switch to {sw['scenario']} refused: {pa.get('reason')} ({self.scenario} stays)"
+            self.events.append(reason)
+            return reason
+        own = self._inside(sw["scenario"], sw["carrying"])
+        if own:
+            self.switch_answer = {**self.switch_answer, "ok": False, "reason": own}
+            return f"scenario switch to {sw['scenario']} refused: {own} ({self.scenario} stays)"
+        self.set_scenario(sw["scenario"], sw["carrying"])
+        return None
+
+    def on_peer_joints(self, q, now: float | None = None) -> None:
+        """The other robot's measured joints [rad], received now [s, monotonic]."""
+        with self.lock:
+            self.peer.q = np.asarray(q, float)
+            self.peer.q_t = self.clock.monotonic() if now is None else now
+
+    def on_peer_status(self, scenario, carrying, switch, now: float | None = None) -> str | None:
+        """The other driver's status: its scenario and its switch answer; may complete a switch."""
+        with self.lock:
+            self.peer.scenario, self.peer.carrying, self.peer.switch = scenario, carrying, switch
+            self.peer.status_t = self.clock.monotonic() if now is None else now
+            return self._try_adopt()
+
+    def check_peer(self) -> str | None:
+        """Periodic: a switch unconfirmed too long is refused; in interaction, a motion whose other robot's
+        state went stale (its driver died, the link dropped) is stopped. Returns the reason when it acted."""
+        with self.lock:
+            now = self.clock.monotonic()
+            if self.switch is not None and now - self.switch["t"] > self.safety.scenario_confirm_timeout_s:
+                sw, self.switch = self.switch, None
+                return (f"scenario switch to {sw['scenario']} refused: no answer from the {self.peer.robot} driver "
+                        f"within {self.safety.scenario_confirm_timeout_s} s ({self.scenario} stays)")
+            if self.scenario == "interaction" and self.running is not None:
+                stale = self.peer.stale(now, self.safety.peer_state_max_age_s)
+                if stale:
+                    reason = f"interaction motion stopped: {stale}"
+                    self.stop(reason)
+                    self.last_result = "aborted"
+                    return reason
+            return None
+
+    def separation_refusal(self, path: np.ndarray, scenario: str, motion: Motion | None = None) -> str | None:
+        """In interaction: why path comes too close to the other robot (README: separation), else None.
+        With the motion: also its link speed, bounded so that the other driver's growth of this robot holds."""
+        if scenario != "interaction":
+            return None
+        if self.separation is None:
+            return "interaction: no separation check configured (the other robot's links are unknown)"
+        if motion is not None:
+            v = self.separation.max_link_speed(self.robot, motion.knots, motion.times_s, self._guard_carrying())
+            cap = self.safety.speed(self.robot)
+            if not v <= cap:
+                return (f"interaction: a {self.robot} link would move at {v:.3f} m/s, over safety.link_speed_m_s "
+                        f"{cap} (the other driver relies on it)")
+        now = self.clock.monotonic()
+        stale = self.peer.stale(now, self.safety.peer_state_max_age_s)
+        if stale:
+            return f"interaction: separation cannot be checked: {stale}"
+        t0 = time.perf_counter()
+        gap = self.separation.check(self.robot, path, self._guard_carrying(), self.peer.q,
+                                    self.peer.carrying if self.peer.robot == "aubo" else None, self.peer.q_age(now))
+        self.sep_time_s += time.perf_counter() - t0
+        if gap.ok:
+            return None
+        return (f"interaction: {self.robot} link {gap.own_link} comes within {gap.clearance_m + self.safety.min_separation_m:.4f} m "
+                f"of the {self.peer.robot}'s {gap.other_link} at sample {gap.sample} (grown by its travel before "
+                f"it stops; min_separation_m {self.safety.min_separation_m})")
+
+    def protective_stop(self, source: str, reason: str, separation_m: float | None = None) -> str:
+        """A protective stop (the contact monitor's interlock): stop, latch FAULT until an explicit enable."""
+        with self.lock:
+            sep = f", separation {separation_m:.4f} m" if separation_m is not None else ""
+            why = f"protective stop from {source}: {reason}{sep}"
+            self._set_fault(why)
+            return why
+
     # ----------------------------------------------------------------- motion
     def _gate(self, sender: str | None, others: list[str] | None) -> str | None:
         """Why no motion may start now, or None."""
@@ -286,6 +418,9 @@ class GuardedCore:
             return "no connection to the arm"
         if self.running is not None:
             return f"busy: motion {self.running} is running (stop it first)"
+        if self.switch is not None:
+            return (f"scenario switch to {self.switch['scenario']} pending (waiting for the {self.peer.robot} "
+                    "driver's confirmation)")
         if self.guard is None:
             return f"no zones loaded ({self.guard_error or 'none'}): every motion is refused"
         if self.scenario is None:
@@ -331,6 +466,7 @@ class GuardedCore:
             motion = plan(q_now)
             path, exe = self._plan(motion)
             res = self._guard_check(path, scenario, carrying)
+            sep = self.separation_refusal(path, scenario, motion) if res.ok else None
         except (CommandRejected, ValueError) as exc:
             with self.lock:
                 return self._refuse(cid, str(exc))
@@ -343,6 +479,8 @@ class GuardedCore:
                     if res.sample_index is not None else ""
                 held = f", carrying {carrying}" if carrying else ""
                 return self._refuse(cid, f"zone check failed ({scenario}{held}): {res.reason}{where}")
+            if sep:
+                return self._refuse(cid, sep)
             why = self._gate(sender, others)
             if why:
                 return self._refuse(cid, why)
@@ -383,6 +521,8 @@ class GuardedCore:
                 "fault": self.fault[:2000] if self.fault else None,
                 "scenario": self.scenario, "carrying": self.carrying,
                 "extra": {**self.status_extra(), **self.counts, "control": self.control.as_dict(),
+                          "scenario_switch": self.switch_answer,
+                          "peer_state_age_s": round(min(self.peer.q_age(self.clock.monotonic()), 1e6), 3),
                           "guard_ms_total": round(self.guard_time_s * 1e3, 3),
                           "clock_skew_s": round(self.clock.skew_s(), 3)},
             }

@@ -32,6 +32,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from aliquot_msgs_py import diagnostics, names, payloads, qos
 from aliquot_planner.config import load_cell_config, repo_root
+from aliquot_planner.guarded.peer import other_robot, safety_params
+from aliquot_planner.guarded.separation import SeparationCheck
 from aliquot_planner.guarded.validation import TrajectoryCommand
 
 #: Parameters of every driver: name -> (default, meaning). Units in the names.
@@ -119,6 +121,14 @@ class GuardedDriverNode(LifecycleNode):
         self.create_service(Trigger, names.driver_service(r, "stop"), self._on_stop, callback_group=self._srv_cb)
         self.create_service(SetParametersAtomically, names.driver_service(r, "claim_control"), self._on_claim,
                             callback_group=self._srv_cb)
+        # The other robot (two-phase scenario switch, separation in interaction) and the protective stop.
+        self.other = other_robot(r)
+        self.create_subscription(JointState, names.robot_topic(self.other, "joint_states"), self._on_peer_joints,
+                                 qos.STATE_QOS, callback_group=self._pub_cb)
+        self.create_subscription(String, names.robot_topic(self.other, "status"), self._on_peer_status,
+                                 qos.LATCHED_QOS, callback_group=self._cb)
+        self.create_subscription(String, names.PROTECTIVE_STOP, self._on_protective_stop,
+                                 qos.qos_for(names.PROTECTIVE_STOP), callback_group=self._srv_cb)
         self.create_timer(1.0 / max(float(self.p("state_rate_hz")), 1.0), self._tick, callback_group=self._pub_cb)
         self.create_timer(max(float(self.p("diagnostics_period_s")), 0.05), self._publish_diagnostics,
                           callback_group=self._pub_cb)
@@ -146,8 +156,19 @@ class GuardedDriverNode(LifecycleNode):
 
     # ------------------------------------------------------------------------------------- the driver's part
     def make_core(self, cell, guard):
-        """Build (and connect where the driver does at configure) the driver's core."""
+        """Build (and connect where the driver does at configure) the driver's core; pass it
+        safety=self.safety_of(cell) and separation=self.separation_of(cell, guard)."""
         raise NotImplementedError
+
+    @staticmethod
+    def safety_of(cell):
+        """cell.yaml `safety:` (ConfigError when a value is missing, negative or NaN)."""
+        return safety_params(cell)
+
+    @staticmethod
+    def separation_of(cell, guard):
+        """The interference check against the other robot (needs the AUBO's base from the zones artifact)."""
+        return SeparationCheck(cell, guard.base, safety_params(cell))
 
     def activate_core(self) -> None:
         """Activation work of the driver (e.g. connect); raise to refuse the transition."""
@@ -310,11 +331,42 @@ class GuardedDriverNode(LifecycleNode):
             return
         sender, others = self.sender_of_topic(names.SCENARIO)
         try:
-            reason = self.core.set_scenario(sc.scenario, sc.aubo_carrying, sender, others)
+            reason = self.core.request_scenario(sc.scenario, sc.aubo_carrying, f"{sc.stamp_s:.9f}", sender, others)
         except ValueError as exc:
             reason = str(exc)
         if reason:
             self.reject(names.SCENARIO, reason, msg.data[:500])
+        self.publish_status(force=True)
+
+    def _on_peer_joints(self, msg: JointState) -> None:
+        core = self.core
+        if core is not None and len(msg.position) == len(msg.name) and msg.position:
+            core.on_peer_joints(list(msg.position))
+
+    def _on_peer_status(self, msg: String) -> None:
+        core = self.core
+        if core is None:
+            return
+        try:
+            st = payloads.RobotStatus.from_msg(msg)
+        except payloads.PayloadError:
+            return
+        if st.robot != self.other:
+            return
+        reason = core.on_peer_status(st.scenario, st.carrying, (st.extra or {}).get("scenario_switch"))
+        if reason:
+            self.reject(names.SCENARIO, reason)
+        self.publish_status(force=True)
+
+    def _on_protective_stop(self, msg: String) -> None:
+        try:
+            ps = payloads.ProtectiveStop.from_msg(msg)
+        except payloads.PayloadError as exc:
+            # An unreadable stop is still a stop: the sender meant to stop the robots.
+            ps = payloads.ProtectiveStop(stamp_s=self.now_s(), source="unknown", reason=f"unreadable: {exc}"[:500])
+        if self.core is not None:
+            why = self.core.protective_stop(ps.source, ps.reason, ps.separation_m)
+            self.get_logger().error(why)
         self.publish_status(force=True)
 
     def _on_enable(self, req: SetBool.Request, res: SetBool.Response) -> SetBool.Response:
@@ -364,6 +416,9 @@ class GuardedDriverNode(LifecycleNode):
             why = core.check_lease()
             if why:
                 self.reject(names.driver_service(self.ROBOT, "claim_control"), why)
+            why = core.check_peer()
+            if why:
+                self.reject(names.SCENARIO if why.startswith("scenario") else self.traj_topic, why)
         self.publish_status()
 
     def publish_status(self, force: bool = False) -> None:

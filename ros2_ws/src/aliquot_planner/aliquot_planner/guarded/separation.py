@@ -1,0 +1,98 @@
+"""The interference check between the two robots (pure numpy; m, rad, s).
+
+Every link of the robot that moves (its sampled path, payload included) against the other robot's links at
+its latest measured joints, each of those grown by what the other can travel before it stops
+(SafetyParams.growth_m; the AUBO's fixed base is not grown). The least clearance (axis distance - both radii - growth) must be at least
+`min_separation_m`. Only the meeting itself is exempt: the pair (the delta's dosing tool, the AUBO's held
+tube) while both lie in the meeting corridor, the horizontal band of radius meeting_corridor_radius_m around
+the layout's line of interaction (photo_point_m along interaction_direction for interaction_segment_length_m).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from aliquot_planner.config import CellConfig
+from aliquot_planner.guarded.peer import SafetyParams
+from aliquot_planner.interaction.line import line_from_config
+from aliquot_planner.kinematics import delta as dk
+from aliquot_planner.kinematics import payload as pl
+from aliquot_planner.zones.segments import segment_distance
+
+#: Links that never move (no growth): the AUBO's base on its pedestal.
+FIXED_LINKS = ("base",)
+
+
+@dataclass(frozen=True)
+class Gap:
+    """The least clearance found [m] (inf when none) and where: path sample, own link, other's link."""
+
+    clearance_m: float
+    sample: int = -1
+    own_link: str = ""
+    other_link: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.clearance_m >= 0.0
+
+
+class SeparationCheck:
+    """Least clearance between a robot's path and the other robot's measured links (minus the limit)."""
+
+    def __init__(self, cell: CellConfig, aubo_base, safety: SafetyParams) -> None:
+        self.cell, self.safety = cell, safety
+        self.base = np.asarray(aubo_base, float)
+        line = line_from_config(cell)
+        self.c0 = np.array(line.photo[:2])
+        self.dir = np.array(line.direction[:2])
+        self.length = float(line.length_m)
+
+    def links(self, robot: str, q, carrying: str | None = None):
+        """Link axes (..., k, 2, 3), radii (k,), names; NaN axes where a delta pose does not assemble."""
+        q = np.asarray(q, float)
+        if robot == "delta":
+            p, ok = dk.fk(q, self.cell.delta)
+            seg, r = dk.link_segments(q, p, self.cell.delta)
+            seg = np.where(np.asarray(ok)[..., None, None, None], seg, np.nan)
+            return seg, r, dk.LINK_NAMES
+        return pl.all_segments(q, self.cell.aubo, self.base, carrying)
+
+    def in_corridor(self, pts) -> np.ndarray:
+        """Points (..., 3) within the corridor radius (horizontally) of the line of interaction."""
+        xy = np.asarray(pts, float)[..., :2] - self.c0
+        s = np.clip(xy @ self.dir, 0.0, self.length)
+        d = xy - s[..., None] * self.dir
+        return np.hypot(d[..., 0], d[..., 1]) <= self.safety.meeting_corridor_radius_m
+
+    def max_link_speed(self, robot: str, knots, times_s, carrying: str | None = None) -> float:
+        """The fastest link end between consecutive knots (K, n) at times (K,) [m/s] (0 for one knot)."""
+        seg, _, _ = self.links(robot, np.asarray(knots, float), carrying)
+        if len(seg) < 2:
+            return 0.0
+        step = np.linalg.norm(np.diff(seg, axis=0), axis=-1).max(axis=(1, 2))
+        return float(np.nanmax(step / np.diff(np.asarray(times_s, float))))
+
+    def check(self, robot: str, path, carrying: str | None, other_q, other_carrying: str | None,
+              other_age_s: float) -> Gap:
+        """The least clearance of path (K, n) against the other robot at other_q, less min_separation_m."""
+        other = "aubo" if robot == "delta" else "delta"
+        own_seg, own_r, own_n = self.links(robot, np.atleast_2d(path), carrying)
+        oth_seg, oth_r, oth_n = self.links(other, np.asarray(other_q, float), other_carrying)
+        if not np.all(np.isfinite(oth_seg)):
+            return Gap(-math.inf, -1, "", "the other robot's measured pose does not assemble")
+        grow = np.where(np.isin(oth_n, FIXED_LINKS), 0.0, self.safety.growth_m(other, other_age_s))
+        dist = segment_distance(own_seg[:, :, None, 0], own_seg[:, :, None, 1], oth_seg[None, None, :, 0],
+                                oth_seg[None, None, :, 1])
+        gap = dist - own_r[None, :, None] - (oth_r + grow)[None, None, :] - self.safety.min_separation_m
+        gap = np.where(np.isnan(gap), -math.inf, gap)     # an unassemblable delta sample counts as contact
+        tool, tube = ("tool", "tube") if robot == "delta" else ("tube", "tool")
+        if tool in own_n and tube in oth_n:
+            i, j = own_n.index(tool), oth_n.index(tube)
+            own_in = np.all(self.in_corridor(own_seg[:, i]), axis=-1)           # (K,) both ends inside
+            oth_in = bool(np.all(self.in_corridor(oth_seg[j])))
+            gap[:, i, j] = np.where(own_in & oth_in, math.inf, gap[:, i, j])
+        k, a, b = np.unravel_index(int(np.argmin(gap)), gap.shape)
+        return Gap(float(gap[k, a, b]), int(k), own_n[a], oth_n[b])

@@ -1,0 +1,172 @@
+"""The rules that hold between the two drivers, on both real cores with their in-process arms (sim
+backends) and the real zones artifact: the two-phase scenario switch (an unready robot keeps both in the old
+scenario; a stale other robot refuses every switch), separation in `interaction` (a path into the other
+robot's measured links is refused, the meeting of tool and tube in the corridor is not), the protective stop
+(FAULT until an explicit enable), and a lapsed lease stopping the robot."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from aliquot_aubo_driver.arm_model import READY_Q
+from aliquot_aubo_driver.core import DriverCore as AuboCore
+from aliquot_aubo_driver.sim_backend import SimBackend as AuboSim
+from aliquot_delta_driver.core import CoreParams as DeltaParams
+from aliquot_delta_driver.core import DriverCore as DeltaCore
+from aliquot_delta_driver.register_map import load_register_map
+from aliquot_delta_driver.sim_backend import SimBackend as DeltaSim
+from aliquot_delta_driver.validation import Limits
+from aliquot_planner.config import load_cell_config
+from aliquot_planner.guarded.peer import safety_params
+from aliquot_planner.guarded.separation import SeparationCheck
+from aliquot_planner.guarded.validation import TrajectoryCommand
+from aliquot_planner.kinematics import delta as dk
+from aliquot_planner.kinematics.aubo import JOINT_NAMES as AUBO_JOINTS
+from aliquot_planner.zones.guard import ZoneGuard
+
+CELL = load_cell_config()
+G = CELL.delta
+SAFETY = safety_params(CELL)
+HOME_THETA = dk.ik(np.array([0.0, 0.0, -0.575]), G)[0]
+
+
+@pytest.fixture(scope="module")
+def guard(zones_dir):
+    return ZoneGuard.load(zones_dir, CELL)
+
+
+def make_pair(guard, q_aubo=READY_Q, theta=HOME_THETA, scenario="home"):
+    """(delta core, aubo core): both armed in `scenario`, each told the other's joints."""
+    sep = SeparationCheck(CELL, guard.base, SAFETY)
+    d = DeltaCore(DeltaSim(load_register_map(), joint_limits=(G.joint_min, G.joint_max), initial_theta=list(theta),
+                           delta_geometry=G, cell=CELL),
+                  CELL, Limits(G.joint_min, G.joint_max, 3.0), DeltaParams(), guard=guard, safety=SAFETY,
+                  separation=sep)
+    a = AuboCore(AuboSim(q0=q_aubo), guard, CELL.aubo, base=guard.base, safety=SAFETY, separation=sep)
+    d.connect()
+    a.connect()
+    d.set_active(True)
+    for c in (d, a):
+        assert c.enable(True)[0]
+        c.set_scenario(scenario, None)
+    exchange(d, a)
+    return d, a
+
+
+def exchange(d, a, rounds=2):
+    """What the nodes carry between the drivers: joint_states and the status's switch answer."""
+    rd = ra = None
+    for _ in range(rounds):
+        d.on_peer_joints(a._measured_q())
+        a.on_peer_joints(d._measured_q())
+        ra = a.on_peer_status(d.scenario, d.carrying, d.switch_answer) or ra
+        rd = d.on_peer_status(a.scenario, a.carrying, a.switch_answer) or rd
+    return rd, ra
+
+
+def aubo_pose_in_dosing_zone(guard):
+    """An AUBO pose allowed at home but inside the delta's dosing zone (the auditor's parked AUBO)."""
+    rng = np.random.default_rng(3)
+    for _ in range(20000):
+        q = np.array(READY_Q) + rng.uniform(-1.5, 1.5, 6)
+        if guard.check_path("aubo", q[None], "home").ok and not guard.check_path("aubo", q[None], "dosing").ok:
+            return q
+    raise AssertionError("no AUBO pose in the delta's dosing zone")
+
+
+def test_a_switch_is_adopted_only_when_both_robots_are_inside(guard):
+    d, a = make_pair(guard)
+    assert d.request_scenario("dosing", None, "1.0", "*") is None and d.scenario == "home"   # waits for the AUBO
+    assert "pending" in d.submit_trajectory(TrajectoryCommand(["theta1", "theta2", "theta3"], [list(HOME_THETA)],
+                                                              [0.5], time.time(), "p")).reason
+    assert a.request_scenario("dosing", None, "1.0", "*") is None
+    exchange(d, a)
+    assert d.scenario == "dosing" and a.scenario == "dosing" and d.switch is None and a.switch is None
+
+
+def test_a_switch_the_aubo_is_not_ready_for_is_refused_by_both_and_nothing_moves(guard):
+    q = aubo_pose_in_dosing_zone(guard)
+    d, a = make_pair(guard, q_aubo=q)
+    assert d.request_scenario("dosing", None, "2.0", "*") is None
+    why = a.request_scenario("dosing", None, "2.0", "*")
+    assert why and "not inside dosing" in why and a.scenario == "home"
+    rd, _ = exchange(d, a)
+    assert rd and "aubo robot is not inside dosing" in rd and d.scenario == "home" and d.switch is None
+    assert d.motion is None and a.running is None
+
+
+def test_a_stale_other_robot_refuses_every_switch(guard):
+    d, a = make_pair(guard)
+    d.peer.q_t -= 10.0
+    why = d.request_scenario("dosing", None, "3.0", "*")
+    assert why and "aubo robot's state is" in why and "old" in why and d.scenario == "home"
+
+
+def test_an_unanswered_switch_times_out_and_the_old_scenario_stays(guard):
+    d, a = make_pair(guard)
+    assert d.request_scenario("dosing", None, "4.0", "*") is None
+    d.switch["t"] -= SAFETY.scenario_confirm_timeout_s + 0.1
+    why = d.check_peer()
+    assert why and "no answer from the aubo driver" in why and d.scenario == "home" and d.switch is None
+
+
+def _delta_close_to_aubo(guard, sep, q_aubo):
+    """A delta pose the interaction zone allows but whose links come within min_separation of the AUBO."""
+    rng = np.random.default_rng(7)
+    for _ in range(20000):
+        tip = np.array([rng.uniform(-0.3, 0.3), rng.uniform(0.2, 0.7), rng.uniform(-0.95, -0.75)])
+        th, ok = dk.ik(tip + np.array([0, 0, G.tool_length]), G)
+        if not ok or not guard.check_path("delta", th[None], "interaction").ok:
+            continue
+        gap = sep.check("delta", th[None], None, q_aubo, "tube", 0.0)
+        if -0.2 < gap.clearance_m < 0 and gap.own_link != "tool":
+            return th, gap
+    raise AssertionError("no delta pose near the AUBO")
+
+
+def test_in_interaction_a_motion_into_the_other_robot_is_refused(guard):
+    sep = SeparationCheck(CELL, guard.base, SAFETY)
+    q_aubo = np.array(READY_Q)
+    th, gap = _delta_close_to_aubo(guard, sep, q_aubo)
+    d, a = make_pair(guard, theta=th, scenario="interaction")
+    a.set_scenario("interaction", "tube")
+    exchange(d, a)
+    d.start_loop()
+    try:
+        step = np.clip(th + 0.005, G.joint_min, G.joint_max)
+        out = d.submit_trajectory(TrajectoryCommand(["theta1", "theta2", "theta3"], [list(step)], [0.5],
+                                                    time.time(), "sep"))
+        assert not out.accepted and out.reason.startswith("interaction:") and "comes within" in out.reason
+        d.peer.q_t -= 10.0                                 # the AUBO's state goes stale: refused too
+        out = d.submit_trajectory(TrajectoryCommand(["theta1", "theta2", "theta3"], [list(step)], [0.5],
+                                                    time.time(), "stale"))
+        assert not out.accepted and "separation cannot be checked" in out.reason
+    finally:
+        d.release()
+
+
+def test_the_meeting_in_the_corridor_is_exempt_and_only_it(guard):
+    sep = SeparationCheck(CELL, guard.base, SAFETY)
+    line0 = np.array(CELL.section("layout")["photo_point_m"])
+    assert sep.in_corridor(line0) and not sep.in_corridor(line0 + [SAFETY.meeting_corridor_radius_m + 0.01, 0, 0])
+
+
+def test_a_protective_stop_faults_until_an_explicit_enable(guard):
+    d, a = make_pair(guard)
+    for c in (d, a):
+        why = c.protective_stop("contact_monitor", "separation below the limit", 0.004)
+        assert c.state == "FAULT" and "protective stop from contact_monitor" in why and not c.enabled
+    out = a.submit_trajectory(TrajectoryCommand(list(AUBO_JOINTS), [list(np.array(READY_Q) + 0.01)], [0.5],
+                                                time.time(), "after"))
+    assert not out.accepted and "FAULT" in out.reason
+    assert a.enable(True)[0] and a.state == "IDLE"
+
+
+def test_a_lapsed_lease_stops_and_disarms(guard):
+    d, a = make_pair(guard)
+    assert a.claim("/aliquot/sequencer", 0.2)[0]
+    assert a.enable(True, "/aliquot/panel")[1].startswith("control is held by /aliquot/sequencer")
+    time.sleep(0.25)
+    assert "lapsed" in a.check_lease() and not a.enabled
