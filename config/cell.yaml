@@ -262,13 +262,19 @@ safety:
                                     # keeps a measured gap of 0 (contact) a full centimetre beyond what is accepted
   meeting_corridor_radius_m: 0.04   # the meeting: the delta's tool and the held tube are exempt from each other
                                     # only while both are this close (horizontally) to the line of interaction
-                                    # (layout: photo_point_m along interaction_direction); the tube's radius
-                                    # (16.5 mm) + the tool's (35 mm) less the pipette's insertion is below this
-  peer_state_max_age_s: 0.5         # the other robot's joint_states older than this: no switch, no interaction
-                                    # motion (10 periods of the AUBO's 20 Hz; the growth uses the actual age)
+                                    # (layout: photo_point_m along interaction_direction). The meeting keeps
+                                    # both on the line within 1 mm (dynamics: xy_error_interaction_m); 40 mm
+                                    # admits the vision's placement error, and nowhere else is the pair exempt
+  peer_state_max_age_s: 1.0         # the other robot's joint_states older than this: no switch, no interaction
+                                    # motion. Safe at any value: the growth below uses the state's actual age;
+                                    # 1 s rides out the seconds-long stalls of a loaded machine (0.52 s seen)
   scenario_confirm_timeout_s: 2.0   # a two-phase switch unconfirmed by the other driver this long is refused
   # What each robot's links can travel before it stops, the growth of the other robot in the check:
-  # link_speed_m_s x (state age + stop_time_s). Each driver also keeps its own links at or below its
-  # link_speed_m_s in `interaction`, so the other's growth holds.
-  link_speed_m_s: {delta: 0.5, aubo: 0.5}
-  stop_time_s: {delta: 0.10, aubo: 0.20}   # delta: 4 rad/s at 40 rad/s^2; AUBO: 1 rad/s at stop_accel 6 rad/s^2
+  # per link min(link_speed_m_s, the kinematic bound of joint_speed_rad_s at its measured pose) x (state age +
+  # stop_time_s). Each driver keeps its own links at or below its link_speed_m_s in `interaction` and refuses
+  # to configure with a max_joint_speed_rad_s above its joint_speed_rad_s, so the other's growth of it holds.
+  link_speed_m_s: {delta: 0.3, aubo: 0.3}      # the paper's interaction speeds (tip <= 300 mm/s)
+  joint_speed_rad_s: {delta: 3.0, aubo: 3.0}   # bound on the drivers' max_joint_speed_rad_s (checked at configure;
+                                               # the demo runs the AUBO at 2.5, the i5 controller allows 3.11)
+  stop_time_s: {delta: 0.05, aubo: 0.15}       # from link_speed: delta ~1 rad/s at 40 rad/s^2 (25 ms) + a 20 ms
+                                               # tick; AUBO <= 0.6 rad/s at stop_accel 6 rad/s^2 (0.1 s) + a 50 ms poll

@@ -170,3 +170,23 @@ def test_a_lapsed_lease_stops_and_disarms(guard):
     assert a.enable(True, "/aliquot/panel")[1].startswith("control is held by /aliquot/sequencer")
     time.sleep(0.25)
     assert "lapsed" in a.check_lease() and not a.enabled
+
+
+def test_the_other_driver_dying_mid_motion_stops_an_interaction_motion(guard):
+    d, a = make_pair(guard, scenario="interaction")
+    d.start_loop()
+    try:
+        tip = dk.fk(HOME_THETA, G)[0] + np.array([0.0, 0.0, -0.05])
+        goal = dk.ik(tip, G)[0]
+        f = np.linspace(0.1, 1.0, 10)
+        pts = [list(HOME_THETA + x * (goal - HOME_THETA)) for x in f]
+        out = d.submit_trajectory(TrajectoryCommand(["theta1", "theta2", "theta3"], pts, list(3.0 * f),
+                                                    time.time(), "long"))
+        assert out.accepted, out.reason
+        time.sleep(0.3)
+        assert d.running == "long" and d.check_peer() is None
+        d.peer.q_t -= SAFETY.peer_state_max_age_s + 0.1      # the AUBO's joint_states stopped coming
+        why = d.check_peer()
+        assert why and "interaction motion stopped" in why and d.running is None and d.last_result == "aborted"
+    finally:
+        d.release()

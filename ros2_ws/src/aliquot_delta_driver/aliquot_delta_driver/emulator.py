@@ -15,7 +15,8 @@ Control socket (--control HOST:PORT, one JSON object per line, one reply line ea
   {"cmd": "state"}                      -> joint angles, enabled, alarm, counters
   {"cmd": "record"}                     -> {"setpoints": [...every setpoint...], "events": [...all events...]}
   {"cmd": "inject", "fault": F, ...}    -> F in drop|corrupt|delay|exception|alarm|freeze_heartbeat|
-                                           silence|arm_nan; count (default 1), delay_s, code
+                                           silence|arm_nan|wrong_unit (the reply from another unit id, with
+                                           a valid CRC); count (default 1), delay_s, code
                                            (arm_nan: the arm model's state turns NaN at the next tick, which
                                            the device answers with a servo alarm, as any model failure)
   {"cmd": "clear"}                      -> clears pending injected faults (not an alarm: that takes alarm_reset)
@@ -306,11 +307,11 @@ class DeltaDevice:
 
     def wire_fault(self) -> dict | None:
         """The frame-level fault to apply to the next response: silence (no answer, never ends), drop,
-        delay or corrupt."""
+        delay, corrupt or wrong_unit."""
         with self.lock:
             if any(f["fault"] == "silence" for f in self.faults):
                 return {"fault": "drop"}
-            for kind in ("drop", "delay", "corrupt"):
+            for kind in ("drop", "delay", "corrupt", "wrong_unit"):
                 f = self._take_fault(kind)
                 if f is not None:
                     return f
@@ -360,7 +361,7 @@ class DeltaDevice:
                 self.heartbeat_frozen = bool(spec.get("on", True))
             elif kind == "arm_nan":
                 self._poison_arm = True
-            elif kind in ("drop", "corrupt", "delay", "exception", "silence"):
+            elif kind in ("drop", "corrupt", "delay", "exception", "silence", "wrong_unit"):
                 self.faults.append({"fault": kind, "count": int(spec.get("count", 1)),
                                     "delay_s": float(spec.get("delay_s", 0.3)), "code": int(spec.get("code", 4))})
             else:
@@ -438,6 +439,8 @@ class DeltaDevice:
                             time.sleep(fault["delay_s"])
                         if fault and fault["fault"] == "corrupt":
                             tid ^= 0x5A5A  # TCP has no CRC: a garbled header is what the client can detect
+                        if fault and fault["fault"] == "wrong_unit":
+                            unit = (unit % 247) + 1  # another bus address answering
                         try:
                             sock.sendall(struct.pack(">HHHB", tid, pid, len(resp) + 1, unit) + resp)
                         except OSError:
@@ -495,6 +498,8 @@ class DeltaDevice:
                         time.sleep(fault["delay_s"])
                     if fault and fault["fault"] == "corrupt":
                         resp = resp[:-1] + bytes([resp[-1] ^ 0xFF])
+                    if fault and fault["fault"] == "wrong_unit":
+                        resp = rtu_frame((self.unit % 247) + 1, resp[1:-2])  # valid CRC, another address
                     try:
                         ser.write(resp)
                     except Exception:

@@ -140,6 +140,10 @@ class ModbusBackend(DeltaBackend):
             raise BackendError("disconnected", f"{what}: {exc}") from None
         self._stats.frames += 1
         self._stats.add_latency(time.perf_counter() - t0)
+        unit = getattr(rr, "dev_id", self.unit)
+        if unit != self.unit:  # pymodbus hands over a well-formed reply from any address: never use it
+            self._stats.extra["wrong_unit"] = self._stats.extra.get("wrong_unit", 0) + 1
+            raise BackendError("protocol", f"{what}: reply from unit id {unit}, expected {self.unit}")
         self._stats.retries += int(getattr(rr, "retries", 0) or 0)
         if rr.isError():
             self._stats.exceptions += 1

@@ -117,13 +117,13 @@ def test_setpoints_while_servo_off_do_not_move(tcp_device):
 
 
 @pytest.mark.parametrize("fault, kind", [("drop", "timeout"), ("exception", "exception"), ("delay", "timeout"),
-                                         ("corrupt", "timeout")])
+                                         ("corrupt", "timeout"), ("wrong_unit", None)])
 def test_injected_wire_faults_raise(tcp_device, fault, kind):
     dev, be = tcp_device
     dev.inject({"fault": fault, "count": 2, "delay_s": 0.5, "code": 4})
     with pytest.raises(BackendError) as err:
         be.cycle(None, 0, 1)
-    assert err.value.kind == kind
+    assert err.value.kind == kind or (kind is None and err.value.kind in ("timeout", "protocol"))
     dev.clear()
 
 

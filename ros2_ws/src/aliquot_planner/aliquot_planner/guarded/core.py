@@ -306,6 +306,9 @@ class GuardedCore:
                 self.events.append(f"refused scenario {scenario}: {why}")
                 return f"scenario {scenario} refused: {why}"
             answer = {"request": request, "scenario": scenario, "carrying": carrying, "ok": True, "reason": ""}
+            if (scenario, carrying) == (self.scenario, self.carrying) and self.switch is None:
+                self.switch_answer = {**answer, "reason": "in force"}   # the other driver may be switching to it
+                return None
             stale = self.peer.stale(self.clock.monotonic(), self.safety.peer_state_max_age_s)
             own = None if stale else self._inside(scenario, carrying)
             if stale or own:

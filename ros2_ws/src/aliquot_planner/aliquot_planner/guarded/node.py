@@ -194,6 +194,10 @@ class GuardedDriverNode(LifecycleNode):
 
             self.cell = load_cell_config(resolve(self.p("cell_config")) if self.p("cell_config") else None)
             guard = ZoneGuard.load(resolve(str(self.p("zones_dir"))), self.cell)
+            cap = safety_params(self.cell).joint_speed(self.ROBOT)
+            if float(self.p("max_joint_speed_rad_s")) > cap:
+                raise ValueError(f"max_joint_speed_rad_s {self.p('max_joint_speed_rad_s')} exceeds cell.yaml "
+                                 f"safety.joint_speed_rad_s.{self.ROBOT} = {cap} (the other driver relies on it)")
             core = self.make_core(self.cell, guard)
             core.set_active(False)
         except Exception as exc:  # noqa: BLE001 - any failure refuses the transition with its reason
@@ -253,6 +257,8 @@ class GuardedDriverNode(LifecycleNode):
 
     # ------------------------------------------------------------------------------------- senders
     def _node_names(self, infos) -> set[str]:
+        """Fully qualified names of the endpoints' nodes (an endpoint of a node not yet named in the graph
+        keeps rmw's placeholder name, so it counts as another node)."""
         me = self.get_fully_qualified_name()
         out = set()
         for i in infos:
@@ -267,18 +273,25 @@ class GuardedDriverNode(LifecycleNode):
         return self._attribute(nodes)
 
     def sender_of_service(self, service: str) -> tuple[str | None, list[str]]:
-        """The same for the nodes holding a client of this driver's service."""
+        """The same for the nodes holding a client of this driver's service. The clients are counted as DDS
+        endpoints too: a client whose node is not yet named in the graph counts as another commander."""
         full = self.resolve_service_name(service)
-        nodes = set()
+        nodes, named = set(), 0
         for name, ns in self.get_node_names_and_namespaces():
             try:
                 clients = self.get_client_names_and_types_by_node(name, ns)
             except Exception:  # noqa: BLE001 - a node that left meanwhile
                 continue
-            if any(c == full for c, _ in clients):
+            k = sum(c == full for c, _ in clients)
+            if k:
                 nodes.add((ns.rstrip("/") + "/" + name) if ns else "/" + name)
+                named += k
         nodes.discard(self.get_fully_qualified_name())
-        return self._attribute(nodes)
+        sender, others = self._attribute(nodes)
+        unnamed = self.count_clients(full) - named
+        if unnamed > 0:
+            others = [*others, f"{unnamed} client(s) not yet named in the graph"]
+        return sender, others
 
     def _attribute(self, nodes: set[str]) -> tuple[str | None, list[str]]:
         holder = self.core.control.holder if self.core is not None else None
@@ -356,7 +369,7 @@ class GuardedDriverNode(LifecycleNode):
         reason = core.on_peer_status(st.scenario, st.carrying, (st.extra or {}).get("scenario_switch"))
         if reason:
             self.reject(names.SCENARIO, reason)
-        self.publish_status(force=True)
+        self.publish_status()   # only when something changed: the two drivers must not echo each other
 
     def _on_protective_stop(self, msg: String) -> None:
         try:
@@ -453,6 +466,7 @@ class GuardedDriverNode(LifecycleNode):
             if self.config_error:
                 fields["extra"]["error"] = self.config_error
         key = {k: v for k, v in fields.items() if k not in ("joint_positions_rad", "pose_m", "extra")}
+        key["switch"] = fields.get("extra", {}).get("scenario_switch")
         t = now.nanoseconds * 1e-9
         if not force and key == self._last_status_key and t - self._last_status_t < float(self.p("status_period_s")):
             return

@@ -28,8 +28,9 @@ class SafetyParams:
     peer_state_max_age_s: float = 0.25
     scenario_confirm_timeout_s: float = 2.0
     meeting_corridor_radius_m: float = 0.04
-    link_speed_m_s: tuple[tuple[str, float], ...] = (("delta", 0.5), ("aubo", 0.5))
-    stop_time_s: tuple[tuple[str, float], ...] = (("delta", 0.1), ("aubo", 0.2))
+    link_speed_m_s: tuple[tuple[str, float], ...] = (("delta", 0.3), ("aubo", 0.3))
+    stop_time_s: tuple[tuple[str, float], ...] = (("delta", 0.05), ("aubo", 0.15))
+    joint_speed_rad_s: tuple[tuple[str, float], ...] = (("delta", 3.0), ("aubo", 3.0))
 
     def speed(self, robot: str) -> float:
         return dict(self.link_speed_m_s)[robot]
@@ -37,9 +38,14 @@ class SafetyParams:
     def stop(self, robot: str) -> float:
         return dict(self.stop_time_s)[robot]
 
-    def growth_m(self, robot: str, age_s: float) -> float:
-        """How far any link of `robot` can travel before it stops when its state is age_s old [m]."""
-        return self.speed(robot) * (max(age_s, 0.0) + self.stop(robot))
+    def joint_speed(self, robot: str) -> float:
+        return dict(self.joint_speed_rad_s)[robot]
+
+    def growth_m(self, robot: str, age_s: float, link_speed_m_s=None):
+        """How far `robot`'s links can travel before it stops when its state is age_s old [m]: the speed
+        (link_speed_m_s, or per link the smaller kinematic bound given) x (age + stopping time)."""
+        v = self.speed(robot) if link_speed_m_s is None else np.minimum(self.speed(robot), link_speed_m_s)
+        return v * (max(age_s, 0.0) + self.stop(robot))
 
 
 def safety_params(cell: CellConfig) -> SafetyParams:
@@ -70,7 +76,8 @@ def safety_params(cell: CellConfig) -> SafetyParams:
         meeting_corridor_radius_m=num(sec.get("meeting_corridor_radius_m", d.meeting_corridor_radius_m),
                                       "meeting_corridor_radius_m"),
         link_speed_m_s=per_robot("link_speed_m_s", d.link_speed_m_s),
-        stop_time_s=per_robot("stop_time_s", d.stop_time_s))
+        stop_time_s=per_robot("stop_time_s", d.stop_time_s),
+        joint_speed_rad_s=per_robot("joint_speed_rad_s", d.joint_speed_rad_s))
 
 
 @dataclass

@@ -2,7 +2,8 @@
 
 Every link of the robot that moves (its sampled path, payload included) against the other robot's links at
 its latest measured joints, each of those grown by what the other can travel before it stops
-(SafetyParams.growth_m; the AUBO's fixed base is not grown). The least clearance (axis distance - both radii - growth) must be at least
+(SafetyParams.growth_m: per link the smaller of the robot's link-speed cap and the kinematic bound of
+its joint speeds at the measured pose, times the state's age plus the stopping time). The least clearance (axis distance - both radii - growth) must be at least
 `min_separation_m`. Only the meeting itself is exempt: the pair (the delta's dosing tool, the AUBO's held
 tube) while both lie in the meeting corridor, the horizontal band of radius meeting_corridor_radius_m around
 the layout's line of interaction (photo_point_m along interaction_direction for interaction_segment_length_m).
@@ -20,10 +21,6 @@ from aliquot_planner.interaction.line import line_from_config
 from aliquot_planner.kinematics import delta as dk
 from aliquot_planner.kinematics import payload as pl
 from aliquot_planner.zones.segments import segment_distance
-
-#: Links that never move (no growth): the AUBO's base on its pedestal.
-FIXED_LINKS = ("base",)
-
 
 @dataclass(frozen=True)
 class Gap:
@@ -67,6 +64,17 @@ class SeparationCheck:
         d = xy - s[..., None] * self.dir
         return np.hypot(d[..., 0], d[..., 1]) <= self.safety.meeting_corridor_radius_m
 
+    def link_speed_bound(self, robot: str, q, carrying: str | None = None, eps: float = 1e-4) -> np.ndarray:
+        """Per link, the fastest any of its points can move at joints q when every joint turns at the robot's
+        safety.joint_speed_rad_s [m/s]: sum over joints of w_max |d(end)/dq_i|, the larger of the two ends
+        (a point between them moves no faster). The AUBO's base: 0."""
+        q = np.asarray(q, float)
+        seg0, _, _ = self.links(robot, q, carrying)
+        qs = q[None, :] + eps * np.eye(len(q))
+        seg1, _, _ = self.links(robot, qs, carrying)
+        jac = np.linalg.norm(seg1 - seg0[None], axis=-1) / eps          # (n joints, k links, 2 ends)
+        return self.safety.joint_speed(robot) * jac.sum(axis=0).max(axis=-1)
+
     def max_link_speed(self, robot: str, knots, times_s, carrying: str | None = None) -> float:
         """The fastest link end between consecutive knots (K, n) at times (K,) [m/s] (0 for one knot)."""
         seg, _, _ = self.links(robot, np.asarray(knots, float), carrying)
@@ -83,7 +91,7 @@ class SeparationCheck:
         oth_seg, oth_r, oth_n = self.links(other, np.asarray(other_q, float), other_carrying)
         if not np.all(np.isfinite(oth_seg)):
             return Gap(-math.inf, -1, "", "the other robot's measured pose does not assemble")
-        grow = np.where(np.isin(oth_n, FIXED_LINKS), 0.0, self.safety.growth_m(other, other_age_s))
+        grow = self.safety.growth_m(other, other_age_s, self.link_speed_bound(other, other_q, other_carrying))
         dist = segment_distance(own_seg[:, :, None, 0], own_seg[:, :, None, 1], oth_seg[None, None, :, 0],
                                 oth_seg[None, None, :, 1])
         gap = dist - own_r[None, :, None] - (oth_r + grow)[None, None, :] - self.safety.min_separation_m
