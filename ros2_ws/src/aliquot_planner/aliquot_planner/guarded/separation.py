@@ -22,6 +22,7 @@ from aliquot_planner.kinematics import delta as dk
 from aliquot_planner.kinematics import payload as pl
 from aliquot_planner.zones.segments import segment_distance
 
+
 @dataclass(frozen=True)
 class Gap:
     """The least clearance found [m] (inf when none) and where: path sample, own link, other's link."""
