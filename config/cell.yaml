@@ -268,7 +268,8 @@ safety:
   peer_state_max_age_s: 1.0         # the other robot's joint_states older than this: no switch, no interaction
                                     # motion. Safe at any value: the growth below uses the state's actual age;
                                     # 1 s rides out the seconds-long stalls of a loaded machine (0.52 s seen)
-  scenario_confirm_timeout_s: 2.0   # a two-phase switch unconfirmed by the other driver this long is refused
+  scenario_confirm_timeout_s: 4.0   # a two-phase switch unconfirmed by the other driver this long is refused
+                                    # (below the sequencer's 5 s wait; 2 s timed out at load average 30)
   # What each robot's links can travel before it stops, the growth of the other robot in the check:
   # per link min(link_speed_m_s, the kinematic bound of joint_speed_rad_s at its measured pose) x (state age +
   # stop_time_s). Each driver keeps its own links at or below its link_speed_m_s in `interaction` and refuses

@@ -12,6 +12,9 @@ from aliquot_aubo_driver.core import CoreParams, DriverCore
 from aliquot_aubo_driver.testing import EmulatorProcess, clear_pose, independent_violations
 from aliquot_aubo_driver.validation import TrajectoryCommand
 from aliquot_planner.config import load_cell_config
+from aliquot_planner.guarded.peer import safety_params
+from aliquot_planner.guarded.separation import SeparationCheck
+from aliquot_planner.kinematics import delta as dk
 from aliquot_planner.kinematics.aubo import JOINT_NAMES
 from aliquot_planner.zones.guard import ZoneGuard
 
@@ -43,7 +46,12 @@ def emu(creds, guard):
 def make_core(emu, guard, scenario="dosing", carrying=None, **kw):
     backend = ArcsBackend("127.0.0.1", emu.port, user_env="AUBO_CORE_USER", secret_env="AUBO_CORE_SECRET",
                           timeout_s=kw.pop("timeout_s", 0.3))
-    core = DriverCore(backend, guard, CELL.aubo, base=guard.base, params=CoreParams(**kw))
+    core = DriverCore(backend, guard, CELL.aubo, base=guard.base, params=CoreParams(**kw),
+                      separation=SeparationCheck(CELL, guard.base, safety_params(CELL)))
+    # The other robot, for the interaction rules: the delta held still at its power-on pose, its state
+    # always current (the rules on stale and moving peers are tests/test_guarded_cell_rules.py's).
+    core.on_peer_joints(dk.ik(np.array([0.0, 0.0, -0.575]), CELL.delta)[0])
+    core.peer.q_t = float("inf")
     core.connect()
     if scenario:
         core.set_scenario(scenario, carrying)
@@ -257,7 +265,9 @@ def test_scenario_change_stops_a_motion_that_leaves_the_new_zone(emu, guard):
     for _ in range(2000):
         q = rng.uniform(-2.9, 2.9, 6)
         path = np.vstack([Q0, q])
-        if guard.check_path("aubo", path, "interaction").ok and not guard.check_path("aubo", path, "dosing").ok:
+        if guard.check_path("aubo", path, "interaction").ok and not guard.check_path("aubo", path, "dosing").ok \
+                and core.separation.check("aubo", path, None, core.peer.q, None, 0.0).ok:   # clear of the delta
+            # (checked densified, so the path's two ends stand for every point between them)
             break
     else:
         raise AssertionError("no path valid in interaction but not in dosing from the ready pose")

@@ -303,10 +303,15 @@ class DriverCore(GuardedCore):
                     "alarm": self.device.alarm, "alarm_code": self.device.alarm_code,
                     "moving": self.device.moving, "in_position": self.device.in_position}}
 
+    def status_fields(self) -> dict:
+        """The framework's fields plus extra.tracking (its batched FK runs after the core's lock)."""
+        f = super().status_fields()
+        f["extra"]["tracking"] = self.tracking.summary()
+        return f
+
     def snapshot(self) -> dict:
         """The status fields plus what the diagnostics need (the tracking FK after the lock)."""
         f = self.status_fields()
         f["theta"] = f["joint_positions_rad"]
-        f["tracking"] = self.tracking.summary()
-        f["extra"]["tracking"] = f["tracking"]
+        f["tracking"] = f["extra"]["tracking"]
         return f

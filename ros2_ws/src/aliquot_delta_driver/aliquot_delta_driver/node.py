@@ -117,9 +117,9 @@ class DeltaDriverNode(GuardedDriverNode):
 
     def diagnostic_values(self, fields: dict) -> dict:
         """The framework's values, the link statistics unprefixed (crc_errors, timeouts, ...) and tracking_*."""
-        tr = fields["extra"].pop("tracking", None)
-        link = fields["extra"].pop("link", {})
-        out = {**super().diagnostic_values(fields), **link}
+        extra = dict(fields["extra"])
+        tr, link = extra.pop("tracking", None), extra.pop("link", {})
+        out = {**super().diagnostic_values({**fields, "extra": extra}), **link}
         return {**out, **tracking_values(tr)} if tr else out
 
     def _on_cartesian(self, msg: PointStamped) -> None:

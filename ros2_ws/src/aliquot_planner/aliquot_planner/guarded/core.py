@@ -253,18 +253,12 @@ class GuardedCore:
                 self._disarm(reason)
             return reason
 
-    def set_scenario(self, scenario: str, carrying: str | None = None, sender: str | None = "*",
-                     others: list[str] | None = None) -> str | None:
-        """Adopt the active scenario; returns the refusal or stop reason (None when adopted quietly).
-
-        A running motion whose remaining path leaves the new scenario's zone is stopped."""
+    def set_scenario(self, scenario: str, carrying: str | None = None) -> str | None:
+        """Adopt a scenario now (phase 2 of a switch, or an in-process caller); returns the stop reason when
+        a running motion's remaining path leaves the new scenario's zone (it is stopped), else None."""
         if scenario not in SCENARIOS or carrying not in CARRYING:
             raise ValueError(f"bad scenario {scenario!r} / carrying {carrying!r}")
         with self.lock:
-            why = self.control.refusal(sender, others) if sender != "*" else None
-            if why:
-                self.events.append(f"refused scenario {scenario}: {why}")
-                return f"scenario {scenario} refused: {why}"
             changed = (scenario, carrying) != (self.scenario, self.carrying)
             self.scenario, self.carrying = scenario, carrying
             if not changed or self.running is None or self.guard is None:

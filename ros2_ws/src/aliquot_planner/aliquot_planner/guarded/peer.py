@@ -25,8 +25,8 @@ class SafetyParams:
     """cell.yaml `safety:`; lengths [m], times [s], speeds [m/s]."""
 
     min_separation_m: float = 0.010
-    peer_state_max_age_s: float = 0.25
-    scenario_confirm_timeout_s: float = 2.0
+    peer_state_max_age_s: float = 1.0
+    scenario_confirm_timeout_s: float = 4.0
     meeting_corridor_radius_m: float = 0.04
     link_speed_m_s: tuple[tuple[str, float], ...] = (("delta", 0.3), ("aubo", 0.3))
     stop_time_s: tuple[tuple[str, float], ...] = (("delta", 0.05), ("aubo", 0.15))

@@ -23,6 +23,23 @@ from aliquot_planner.kinematics import payload as pl
 from aliquot_planner.zones.segments import segment_distance
 
 
+#: The path is checked at joint steps of at most this [rad] (the AUBO's knots lie up to 0.3 rad apart; a
+#: link end 1 m from a joint then moves <= 10 mm between checked samples, within the links' 10 mm clearance).
+MAX_STEP_RAD = 0.01
+
+
+def densify(path: np.ndarray, max_step: float) -> np.ndarray:
+    """The joint path (K, n) with samples inserted so that no joint moves more than max_step between two."""
+    if len(path) < 2:
+        return path
+    steps = np.maximum(1, np.ceil(np.max(np.abs(np.diff(path, axis=0)), axis=1) / max_step)).astype(int)
+    parts = [path[:1]]
+    for i, k in enumerate(steps):
+        f = np.arange(1, k + 1)[:, None] / k
+        parts.append(path[i] + f * (path[i + 1] - path[i]))
+    return np.vstack(parts)
+
+
 @dataclass(frozen=True)
 class Gap:
     """The least clearance found [m] (inf when none) and where: path sample, own link, other's link."""
@@ -86,9 +103,10 @@ class SeparationCheck:
 
     def check(self, robot: str, path, carrying: str | None, other_q, other_carrying: str | None,
               other_age_s: float) -> Gap:
-        """The least clearance of path (K, n) against the other robot at other_q, less min_separation_m."""
+        """The least clearance of path (K, n) against the other robot at other_q, less min_separation_m; the
+        sample index counts the densified path's samples."""
         other = "aubo" if robot == "delta" else "delta"
-        own_seg, own_r, own_n = self.links(robot, np.atleast_2d(path), carrying)
+        own_seg, own_r, own_n = self.links(robot, densify(np.atleast_2d(path), MAX_STEP_RAD), carrying)
         oth_seg, oth_r, oth_n = self.links(other, np.asarray(other_q, float), other_carrying)
         if not np.all(np.isfinite(oth_seg)):
             return Gap(-math.inf, -1, "", "the other robot's measured pose does not assemble")
