@@ -64,6 +64,7 @@ class SeparationCheck:
         self.c0 = np.array(line.photo[:2])
         self.dir = np.array(line.direction[:2])
         self.length = float(line.length_m)
+        self._cache = None
 
     def links(self, robot: str, q, carrying: str | None = None):
         """Link axes (..., k, 2, 3), radii (k,), names; NaN axes where a delta pose does not assemble."""
@@ -81,6 +82,18 @@ class SeparationCheck:
         s = np.clip(xy @ self.dir, 0.0, self.length)
         d = xy - s[..., None] * self.dir
         return np.hypot(d[..., 0], d[..., 1]) <= self.safety.meeting_corridor_radius_m
+
+    def _other(self, robot: str, q, carrying):
+        """The other robot's links and their speed bounds at q, kept while q is the same measurement (every
+        streamed setpoint between two of its joint_states reuses them)."""
+        q = np.asarray(q, float)
+        key = (robot, q.tobytes(), carrying)
+        c = self._cache                       # one read: the control loop and a command check may race here
+        if c is None or c[0] != key:
+            seg, r, n = self.links(robot, q, carrying)
+            c = (key, (seg, r, n, self.link_speed_bound(robot, q, carrying)))
+            self._cache = c
+        return c[1]
 
     def link_speed_bound(self, robot: str, q, carrying: str | None = None, eps: float = 1e-4) -> np.ndarray:
         """Per link, the fastest any of its points can move at joints q when every joint turns at the robot's
@@ -107,10 +120,10 @@ class SeparationCheck:
         sample index counts the densified path's samples."""
         other = "aubo" if robot == "delta" else "delta"
         own_seg, own_r, own_n = self.links(robot, densify(np.atleast_2d(path), MAX_STEP_RAD), carrying)
-        oth_seg, oth_r, oth_n = self.links(other, np.asarray(other_q, float), other_carrying)
+        oth_seg, oth_r, oth_n, vbound = self._other(other, other_q, other_carrying)
         if not np.all(np.isfinite(oth_seg)):
             return Gap(-math.inf, -1, "", "the other robot's measured pose does not assemble")
-        grow = self.safety.growth_m(other, other_age_s, self.link_speed_bound(other, other_q, other_carrying))
+        grow = self.safety.growth_m(other, other_age_s, vbound)
         dist = segment_distance(own_seg[:, :, None, 0], own_seg[:, :, None, 1], oth_seg[None, None, :, 0],
                                 oth_seg[None, None, :, 1])
         gap = dist - own_r[None, :, None] - (oth_r + grow)[None, None, :] - self.safety.min_separation_m
