@@ -22,7 +22,6 @@ from aliquot_planner.kinematics import delta as dk
 from aliquot_planner.kinematics import payload as pl
 from aliquot_planner.zones.segments import segment_distance
 
-
 #: The path is checked at joint steps of at most this [rad] (the AUBO's knots lie up to 0.3 rad apart; a
 #: link end 1 m from a joint then moves <= 10 mm between checked samples, within the links' 10 mm clearance).
 MAX_STEP_RAD = 0.01
