@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from aliquot_aubo_driver.testing import clear_pose
-from aliquot_aubo_driver.validation import TrajectoryCommand, ValidationLimits, validate
+from aliquot_aubo_driver.validation import Limits, TrajectoryCommand, validate_trajectory
 from aliquot_planner.config import load_cell_config, repo_root
 from aliquot_planner.kinematics.aubo import JOINT_NAMES
 from aliquot_planner.zones.guard import ZoneGuard
@@ -23,19 +23,20 @@ def main(n: int = 300) -> None:
     guard = ZoneGuard.load(zones, cell)
     print(f"ZoneGuard.load: {(time.perf_counter() - t0) * 1e3:.1f} ms")
     q0 = clear_pose(guard)
-    lim = ValidationLimits(q_min=np.array(cell.aubo.joint_min), q_max=np.array(cell.aubo.joint_max),
-                           v_max=np.full(6, 1.0), start_tolerance_rad=0.5)
+    lim = Limits(q_min=np.array(cell.aubo.joint_min), q_max=np.array(cell.aubo.joint_max),
+                 v_max=np.full(6, 1.0), max_start_jump_rad=0.5, max_points=64, max_duration_s=600.0)
     rng = np.random.default_rng(0)
     for n_pts in (1, 4, 16):
         tv, tg, samples, oks = [], [], [], 0
         for _ in range(n):
             steps = rng.uniform(-0.25, 0.25, (n_pts, 6)) * min(1.0, 4.0 / n_pts)
             pts = np.clip(q0 + np.cumsum(steps, axis=0), -3.0, 3.0)
-            cmd = TrajectoryCommand(list(JOINT_NAMES), pts.tolist(), [0.5 * (k + 1) for k in range(n_pts)])
+            now = time.time()
+            cmd = TrajectoryCommand(list(JOINT_NAMES), pts.tolist(), [0.5 * (k + 1) for k in range(n_pts)], now)
             a = time.perf_counter()
-            path = validate(cmd, q0, lim, time.time())
+            motion = validate_trajectory(cmd, q0, now, lim)
             b = time.perf_counter()
-            res = guard.check_path("aubo", np.vstack([q0, path.q]), "dosing")
+            res = guard.check_path("aubo", motion.knots, "dosing")
             c = time.perf_counter()
             tv.append(b - a)
             tg.append(c - b)

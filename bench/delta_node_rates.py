@@ -29,6 +29,8 @@ from aliquot_delta_driver.testing import find_test_poses, start_emulator
 from aliquot_msgs_py import names, payloads, qos
 from aliquot_msgs_py.testing import Processes, ros_env, wait_for
 from aliquot_planner.config import load_cell_config, repo_root
+from aliquot_planner.guarded.client import ControlClient
+from aliquot_planner.guarded.testing import start_peer
 from aliquot_planner.zones.guard import ZoneGuard
 from aliquot_planner.zones.testing import ensure_artifact
 
@@ -46,6 +48,7 @@ def main(seconds: float = 5.0) -> int:
                      str(repo_root() / "config" / "delta_driver.yaml"), "-p", "backend:=modbus", "-p",
                      "transport:=rtu", "-p", f"serial_port:={pp.b}", "-p", f"zones_dir:={zones}"],
                     env=ros_env(), log=tmp / "node.log")
+        start_peer(procs, "aubo", tmp / "aubo_peer.log", zones)   # the other robot (the switch is two-phase)
         rclpy.init()
         try:
             node = rclpy.create_node("delta_rates_bench", namespace=names.NAMESPACE)
@@ -70,12 +73,16 @@ def main(seconds: float = 5.0) -> int:
                 assert wait_for(fut.done, timeout, spin=spin)
                 return fut.result()
 
-            scen.publish(payloads.Scenario(stamp_s=time.time(), scenario="dosing").to_msg())
             cs = node.create_client(ChangeState, "delta_driver/change_state")
             for t in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
                 if not call(cs, ChangeState.Request(transition=Transition(id=t))).success:
                     print(f"lifecycle transition {t} failed; log: {tmp / 'node.log'}")
                     return 1
+            control = ControlClient(node, names.ROBOTS, lease_s=10.0)   # renewed while this thread spins
+            if not wait_for(lambda: control.claim(spin=spin)[0], 60.0, spin=spin):
+                print(f"control not granted: {control.last}")
+                return 1
+            scen.publish(payloads.Scenario(stamp_s=time.time(), scenario="dosing").to_msg())
             if not call(node.create_client(SetBool, names.driver_service("delta", "enable")),
                         SetBool.Request(data=True)).success:
                 print("enable failed")
