@@ -184,3 +184,66 @@ def test_rogue_unstamped_unready_switch_and_protective_stop(tmp_path, zones_dir)
                 if side is not None:
                     side.close()
             emu.stop()
+
+
+def test_the_other_driver_dying_mid_motion_stops_the_delta(tmp_path, zones_dir):
+    """In `interaction`, the AUBO's driver is killed (SIGKILL) while the delta streams a motion: its
+    joint_states stop, the AUBO's growth rises with its state's age, and the delta stops (by the growth or by
+    the age limit) instead of moving on unchecked."""
+    import signal
+
+    from aliquot_planner.guarded.client import ControlClient
+    from aliquot_planner.guarded.peer import safety_params
+    from aliquot_planner.guarded.testing import start_peer
+
+    home = dk.ik(np.array([0.0, 0.0, -0.575]), CELL.delta)[0]
+    goal = dk.ik(np.array([0.0, 0.0, -0.625]), CELL.delta)[0]
+    holder = None
+    with Processes() as procs:
+        try:
+            _, info, ctl = start_emulator(procs, tmp_path / "delta_emu.log", tcp=True, initial_theta=home)
+            procs.start(["delta_driver", "--ros-args", "-r", "__ns:=/aliquot", "--params-file",
+                         str(repo_root() / "config" / "delta_driver.yaml"), "-p", "backend:=modbus",
+                         "-p", "transport:=tcp", "-p", "tcp_host:=127.0.0.1", "-p", f"tcp_port:={info['tcp_port']}",
+                         "-p", "autostart:=true", "-p", f"zones_dir:={zones_dir}"],
+                        env=ros_env(), log=tmp_path / "delta_driver.log")
+            aubo = start_peer(procs, "aubo", tmp_path / "aubo_driver.log", zones_dir)
+            holder = Side("cell_holder")
+            assert holder.until(lambda: all(holder.last(r) and holder.last(r).state == "DISABLED"
+                                            for r in names.ROBOTS), 60)
+            control = ControlClient(holder.node, names.ROBOTS, lease_s=10.0)
+            assert holder.until(lambda: control.claim(spin=holder.spin)[0], 30)
+            holder.scenario("interaction")
+            assert holder.until(lambda: all(holder.last(r).scenario == "interaction" for r in names.ROBOTS))
+            assert holder.enable("delta").success
+            assert holder.until(lambda: holder.last("delta").state == "IDLE")
+            from builtin_interfaces.msg import Duration
+            from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+            m = JointTrajectory()
+            m.header.stamp = holder.node.get_clock().now().to_msg()
+            m.joint_names = ["theta1", "theta2", "theta3"]
+            f = np.linspace(0.1, 1.0, 10)
+            for x in f:
+                m.points.append(JointTrajectoryPoint(positions=[float(v) for v in home + x * (goal - home)],
+                                                     time_from_start=Duration(sec=int(6 * x),
+                                                                              nanosec=int((6 * x % 1) * 1e9))))
+            holder.traj["delta"].publish(m)
+            cid = payloads.command_id(m.header.stamp)
+            assert holder.until(lambda: holder.last("delta").active_command == cid), holder.last("delta")
+            aubo.send_signal(signal.SIGKILL)
+            t_kill = time.monotonic()
+            assert holder.until(lambda: holder.last("delta").last_command == cid
+                                and holder.last("delta").last_result == "aborted", 10), holder.last("delta")
+            waited = time.monotonic() - t_kill
+            # Whichever comes first: the AUBO's growth (its speed x its state's age) reaching the delta's links,
+            # or the age passing peer_state_max_age_s.
+            why = holder.last("delta").last_reason
+            assert ("state is" in why and "old" in why) or "grown by its travel" in why, why
+            assert waited < 6.0   # stopped, not run to its end (6 s); the limit itself: peer_state_max_age_s
+            assert safety_params(CELL).peer_state_max_age_s < 6.0
+            n = ctl.call(cmd="state")["setpoints"]
+            time.sleep(0.5)
+            assert ctl.call(cmd="state")["setpoints"] == n          # nothing streamed after the stop
+        finally:
+            if holder is not None:
+                holder.close()
