@@ -176,12 +176,14 @@ def test_driver_over_dds(rcl, zones_dir, tmp_path):
             from rclpy.parameter import Parameter
             pcli = probe.node.create_client(SetParameters, "aubo_driver/set_parameters")
             assert pcli.wait_for_service(timeout_sec=10.0)
-            for v, why in ((0.1, "read-only after configure"), (-5.0, "finite number >= 0")):
-                fut = pcli.call_async(SetParameters.Request(
-                    parameters=[Parameter("max_joint_speed_rad_s", value=v).to_parameter_msg()]))
+            for name, v, why in (("max_joint_speed_rad_s", 0.1, "read-only after configure"),
+                                 ("max_joint_speed_rad_s", -5.0, "finite number >= 0"),
+                                 ("rpc_timeout_s", 0.1, "read at configure"), ("state_rate_hz", 5.0, "node starts"),
+                                 ("status_period_s", 0.2, "")):
+                fut = pcli.call_async(SetParameters.Request(parameters=[Parameter(name, value=v).to_parameter_msg()]))
                 assert probe.wait(fut.done, 10.0)
                 res = fut.result().results[0]
-                assert not res.successful and why in res.reason, res.reason
+                assert res.successful if not why else (not res.successful and why in res.reason), (name, res.reason)
             probe.send([Q0 + 0.02])
             assert probe.wait(lambda: any("no scenario" in r.reason for r in probe.rejected))
             probe.scenario("dosing")

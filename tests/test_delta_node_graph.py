@@ -192,7 +192,8 @@ def test_node_over_rtu_to_the_emulator(tmp_path, zones_dir, poses):
             assert "not enabled" in g.last().last_reason
             res = g.enable(True)
             assert res.success, res.message
-            assert g.until(lambda: g.last().state == "IDLE" and g.last().scenario == "dosing")
+            assert g.until(lambda: g.last().state == "IDLE" and g.last().scenario == "dosing"), \
+                (g.last(), [r.reason for r in g.rejected])
             # joint_states stream (their rate is a figure of bench/delta_link.py, not a timed assertion here:
             # a loaded CI box publishes fewer than the configured 50 Hz)
             n0, t0 = len(g.joints), time.monotonic()
@@ -285,7 +286,8 @@ def test_sim_backend_autostart(tmp_path, zones_dir, poses):
             g.scenario("interaction")
             assert g.last().extra["backend"] == "sim"
             assert g.enable(True).success
-            assert g.until(lambda: g.last().state == "IDLE" and g.last().scenario == "interaction")
+            assert g.until(lambda: g.last().state == "IDLE" and g.last().scenario == "interaction"), \
+                (g.last(), [r.reason for r in g.rejected])
             q0 = np.array(g.last().joint_positions_rad)
             cid = g.trajectory(*_line(q0, q0 + 0.01))
             assert np.allclose(q0, poses[0], atol=1e-5)

@@ -128,7 +128,7 @@ class DeltaDriverNode(GuardedDriverNode):
         if why:
             self.reject(names.DELTA_CARTESIAN_TARGET, why, cid)
             return
-        sender, others = self.sender_of_topic(names.DELTA_CARTESIAN_TARGET)
+        sender, others = self._settled(lambda: self.sender_of_topic(names.DELTA_CARTESIAN_TARGET))
         out = self.core.submit_cartesian([msg.point.x, msg.point.y, msg.point.z], stamp_s(msg.header.stamp), cid,
                                          frame_id=msg.header.frame_id, sender=sender, others=others)
         if not out.accepted:

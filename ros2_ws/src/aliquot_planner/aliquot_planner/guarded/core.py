@@ -295,11 +295,12 @@ class GuardedCore:
         if scenario not in SCENARIOS or carrying not in CARRYING:
             raise ValueError(f"bad scenario {scenario!r} / carrying {carrying!r}")
         with self.lock:
+            answer = {"request": request, "scenario": scenario, "carrying": carrying, "ok": True, "reason": ""}
             why = self.control.refusal(sender, others) if sender != "*" else None
             if why:
                 self.events.append(f"refused scenario {scenario}: {why}")
+                self.switch_answer = {**answer, "ok": False, "reason": why}   # the other driver need not wait
                 return f"scenario {scenario} refused: {why}"
-            answer = {"request": request, "scenario": scenario, "carrying": carrying, "ok": True, "reason": ""}
             if (scenario, carrying) == (self.scenario, self.carrying) and self.switch is None:
                 self.switch_answer = {**answer, "reason": "in force"}   # the other driver may be switching to it
                 return None

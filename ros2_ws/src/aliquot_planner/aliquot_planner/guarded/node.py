@@ -11,13 +11,16 @@ node on the endpoint, it is refused naming both (a second commander is a configu
 is `<robot>_driver/claim_control` (rcl_interfaces/SetParametersAtomically: holder, lease_s, release).
 
 Parameters: every safety limit (`SAFETY`) is read-only once configured (set_parameters fails with the
-reason); a negative or NaN value is refused at any time.
+reason), a negative or NaN one is refused at any time; the others are read at configure and refused after it
+too, except `LIVE` ones (applied at once) and `AT_START` ones (the timers': refused once the node runs).
+Nothing is accepted and ignored.
 """
 from __future__ import annotations
 
 import math
 import os
 import threading
+import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -55,6 +58,14 @@ COMMON_PARAMS = {
     "goal_tolerance_rad": (0.01, "goal reached when every joint is this close [rad]"),
     "max_lease_s": (10.0, "longest control lease a commander may ask for [s]"),
 }
+#: How long enable waits for the graph to name a client it already counts (DDS discovery runs ahead of the
+#: node names) before refusing it as another commander [s].
+UNNAMED_WAIT_S = 1.0
+UNNAMED = "not yet named in the graph"
+#: Read live (a change applies at once); every other parameter is read at configure and refused after it.
+LIVE = ("status_period_s",)
+#: Read when the node starts (its timers): refused at any time after.
+AT_START = ("state_rate_hz", "diagnostics_period_s")
 #: Safety limits: read-only after configure, never negative or NaN.
 SAFETY = ("max_joint_speed_rad_s", "max_start_jump_rad", "start_tolerance_rad", "max_stamp_age_s",
           "max_stamp_future_s", "allow_unstamped", "max_points", "max_duration_s", "goal_tolerance_rad",
@@ -94,6 +105,7 @@ class GuardedDriverNode(LifecycleNode):
         for name, (default, meaning) in self.params.items():
             self.declare_parameter(name, default, ParameterDescriptor(
                 description=meaning + (" (safety limit: read-only after configure)" if name in SAFETY else "")))
+        self._started = False
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.core = None
         self.cell = None
@@ -132,6 +144,7 @@ class GuardedDriverNode(LifecycleNode):
         self.create_timer(1.0 / max(float(self.p("state_rate_hz")), 1.0), self._tick, callback_group=self._pub_cb)
         self.create_timer(max(float(self.p("diagnostics_period_s")), 0.05), self._publish_diagnostics,
                           callback_group=self._pub_cb)
+        self._started = True
         self.publish_status()
 
     def p(self, name: str):
@@ -152,6 +165,13 @@ class GuardedDriverNode(LifecycleNode):
                 return SetParametersResult(successful=False, reason=(
                     f"{prm.name} is a safety limit, read-only after configure (in force: {self.p(prm.name)!r}); "
                     "to change it: deactivate, cleanup, set it, configure"))
+            if prm.name in AT_START and self._started:
+                return SetParametersResult(successful=False, reason=(
+                    f"{prm.name} is read when the node starts: set it on the command line or in the params file"))
+            if prm.name in self.params and prm.name not in LIVE and self.core is not None:
+                return SetParametersResult(successful=False, reason=(
+                    f"{prm.name} is read at configure, read-only after it (in force: {self.p(prm.name)!r}); to "
+                    "change it: deactivate, cleanup, set it, configure"))
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------------------------- the driver's part
@@ -264,7 +284,7 @@ class GuardedDriverNode(LifecycleNode):
         for i in infos:
             fq = (i.node_namespace.rstrip("/") + "/" + i.node_name) if i.node_namespace else "/" + i.node_name
             if fq != me:
-                out.add(fq)
+                out.add(f"{fq} ({UNNAMED})" if "_UNKNOWN_" in fq else fq)
         return out
 
     def sender_of_topic(self, topic: str) -> tuple[str | None, list[str]]:
@@ -290,7 +310,18 @@ class GuardedDriverNode(LifecycleNode):
         sender, others = self._attribute(nodes)
         unnamed = self.count_clients(full) - named
         if unnamed > 0:
-            others = [*others, f"{unnamed} client(s) not yet named in the graph"]
+            others = [*others, f"{unnamed} client(s) {UNNAMED}"]
+        return sender, others
+
+    @staticmethod
+    def _settled(resolve) -> tuple[str | None, list[str]]:
+        """resolve() again while every other sender it names is an endpoint the graph has not named yet (a node
+        that just came or just left: DDS discovery runs ahead of the node names), up to UNNAMED_WAIT_S."""
+        sender, others = resolve()
+        deadline = time.monotonic() + UNNAMED_WAIT_S
+        while others and all(UNNAMED in o for o in others) and time.monotonic() < deadline:
+            time.sleep(0.05)
+            sender, others = resolve()
         return sender, others
 
     def _attribute(self, nodes: set[str]) -> tuple[str | None, list[str]]:
@@ -327,7 +358,7 @@ class GuardedDriverNode(LifecycleNode):
         except Exception as exc:  # noqa: BLE001
             self.reject(self.traj_topic, f"malformed trajectory: {exc}", cid)
             return
-        sender, others = self.sender_of_topic(self.traj_topic)
+        sender, others = self._settled(lambda: self.sender_of_topic(self.traj_topic))
         out = self.core.submit_trajectory(cmd, sender, others)
         if not out.accepted:
             self.reject(self.traj_topic, out.reason, cid)
@@ -342,7 +373,7 @@ class GuardedDriverNode(LifecycleNode):
         if self.core is None:   # no lease can be held yet: the commander publishes it again once it holds one
             self.reject(names.SCENARIO, "driver is not configured: scenario not taken", msg.data[:500])
             return
-        sender, others = self.sender_of_topic(names.SCENARIO)
+        sender, others = self._settled(lambda: self.sender_of_topic(names.SCENARIO))
         try:
             reason = self.core.request_scenario(sc.scenario, sc.aubo_carrying, f"{sc.stamp_s:.9f}", sender, others)
         except ValueError as exc:
@@ -389,7 +420,7 @@ class GuardedDriverNode(LifecycleNode):
         elif not req.data:
             res.success, res.message = self.core.enable(False)
         else:
-            sender, others = self.sender_of_service(self.enable_service)
+            sender, others = self._settled(lambda: self.sender_of_service(self.enable_service))
             res.success, res.message = self.core.enable(True, sender, others)
             if not res.success:
                 self.reject(self.enable_service, res.message)
