@@ -12,6 +12,9 @@ from aliquot_aubo_driver.core import CoreParams, DriverCore
 from aliquot_aubo_driver.testing import EmulatorProcess, clear_pose, independent_violations
 from aliquot_aubo_driver.validation import TrajectoryCommand
 from aliquot_planner.config import load_cell_config
+from aliquot_planner.guarded.peer import safety_params
+from aliquot_planner.guarded.separation import SeparationCheck
+from aliquot_planner.kinematics import delta as dk
 from aliquot_planner.kinematics.aubo import JOINT_NAMES
 from aliquot_planner.zones.guard import ZoneGuard
 
@@ -43,16 +46,22 @@ def emu(creds, guard):
 def make_core(emu, guard, scenario="dosing", carrying=None, **kw):
     backend = ArcsBackend("127.0.0.1", emu.port, user_env="AUBO_CORE_USER", secret_env="AUBO_CORE_SECRET",
                           timeout_s=kw.pop("timeout_s", 0.3))
-    core = DriverCore(backend, guard, CELL.aubo, base=guard.base, params=CoreParams(**kw))
+    core = DriverCore(backend, guard, CELL.aubo, base=guard.base, params=CoreParams(**kw),
+                      separation=SeparationCheck(CELL, guard.base, safety_params(CELL)))
+    # The other robot, for the interaction rules: the delta held still at its power-on pose, its state
+    # always current (the rules on stale and moving peers are tests/test_guarded_cell_rules.py's).
+    core.on_peer_joints(dk.ik(np.array([0.0, 0.0, -0.575]), CELL.delta)[0])
+    core.peer.q_t = float("inf")
     core.connect()
     if scenario:
         core.set_scenario(scenario, carrying)
     return core
 
 
-def traj(points, dt=0.5, stamp=0.0, cid="1.0"):
+def traj(points, dt=0.5, stamp=None, cid="1.0"):
     return TrajectoryCommand(list(JOINT_NAMES), [list(map(float, p)) for p in points],
-                             [dt * (k + 1) for k in range(len(points))], stamp_s=stamp, command_id=cid)
+                             [dt * (k + 1) for k in range(len(points))], stamp_s=time.time() if stamp is None else stamp,
+                             command_id=cid)
 
 
 def run_until(core, pred, timeout=6.0):
@@ -109,7 +118,8 @@ def test_zone_refusal_sends_nothing(emu, guard, scenario):
     first, q_bad = bad_target(guard, scenario)
     out = core.handle_trajectory(traj([first, q_bad], dt=3.0))
     assert not out.accepted and out.result == "refused"
-    assert out.reason.startswith(f"zone guard ({scenario}") and ("enters the" in out.reason or "from the table" in out.reason)
+    assert out.reason.startswith(f"zone check failed ({scenario}") and ("enters the" in out.reason
+                                                                   or "from the table" in out.reason)
     assert emu.motions() == []
     # The same path is a violation to the independent re-check too (the guard is not merely strict).
     assert core.last_result == "refused" and core.state == "IDLE"
@@ -256,7 +266,9 @@ def test_scenario_change_stops_a_motion_that_leaves_the_new_zone(emu, guard):
     for _ in range(2000):
         q = rng.uniform(-2.9, 2.9, 6)
         path = np.vstack([Q0, q])
-        if guard.check_path("aubo", path, "interaction").ok and not guard.check_path("aubo", path, "dosing").ok:
+        if guard.check_path("aubo", path, "interaction").ok and not guard.check_path("aubo", path, "dosing").ok \
+                and core.separation.check("aubo", path, None, core.peer.q, None, 0.0).ok:   # clear of the delta
+            # (checked densified, so the path's two ends stand for every point between them)
             break
     else:
         raise AssertionError("no path valid in interaction but not in dosing from the ready pose")
@@ -265,8 +277,8 @@ def test_scenario_change_stops_a_motion_that_leaves_the_new_zone(emu, guard):
     out = core.handle_trajectory(traj(pts, dt=1.0))
     assert out.accepted, out.reason
     reason = core.set_scenario("dosing", None)
-    assert reason and "leaves it" in reason
-    assert core.last_result == "stopped" and core.state == "IDLE"
+    assert reason and "the rest of the motion fails its zone check" in reason
+    assert core.last_result == "aborted" and core.state == "IDLE"
     core.disconnect()
 
 

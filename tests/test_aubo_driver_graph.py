@@ -19,6 +19,7 @@ from aliquot_aubo_driver.testing import EmulatorProcess, clear_pose, independent
 from aliquot_msgs_py import diagnostics, names, payloads, qos
 from aliquot_msgs_py.testing import Processes, ros_env, wait_for
 from aliquot_planner.config import load_cell_config, repo_root
+from aliquot_planner.guarded.testing import start_peer
 from aliquot_planner.kinematics import aubo as ak
 from aliquot_planner.kinematics.aubo import JOINT_NAMES
 
@@ -54,11 +55,13 @@ class Probe:
                                       lambda m: self.rejected.append(payloads.Rejection.from_msg(m)),
                                       qos.qos_for(names.REJECTED))
         self.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, lambda m: self.diag.extend(
-            s for s in m.status if s.name == "aliquot/aubo_driver"), qos.qos_for(names.DIAGNOSTICS))
+            s for s in m.status if s.name == "/aliquot/aubo_driver"), qos.qos_for(names.DIAGNOSTICS))
         self.node.create_subscription(JointState, names.AUBO_JOINT_STATES, self.js.append,
                                       qos.qos_for(names.AUBO_JOINT_STATES))
         self.enable_cli = self.node.create_client(SetBool, names.driver_service("aubo", "enable"))
         self.stop_cli = self.node.create_client(Trigger, names.driver_service("aubo", "stop"))
+        from aliquot_planner.guarded.client import ControlClient
+        self.control = ControlClient(self.node, ("aubo", "delta"), lease_s=10.0)  # the test thread spins it
         self.ex = SingleThreadedExecutor()
         self.ex.add_node(self.node)
 
@@ -70,6 +73,15 @@ class Probe:
 
     def last(self):
         return self.status[-1] if self.status else None
+
+    def claim(self, timeout=60.0):
+        """Claim both drivers (the delta peer may still be starting)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            ok, why = self.control.claim(spin=self.spin)
+            if ok or time.monotonic() > deadline:
+                return ok, why
+            self.wait(lambda: False, 0.5)
 
     def scenario(self, sc, carrying=None):
         self.scenario_pub.publish(payloads.Scenario(stamp_s=time.time(), scenario=sc,
@@ -94,7 +106,7 @@ class Probe:
                                                    time_from_start=Duration(sec=int(t),
                                                                             nanosec=int((t % 1) * 1e9))))
         self.traj_pub.publish(msg)
-        return f"{msg.header.stamp.sec}.{msg.header.stamp.nanosec}"
+        return payloads.command_id(msg.header.stamp)
 
     def transition(self, transition_id):
         """Drive the driver's lifecycle through aubo_driver/change_state (lifecycle_msgs)."""
@@ -143,6 +155,7 @@ def test_driver_over_dds(rcl, zones_dir, tmp_path):
         emu.start()
         try:
             node, _ = start_driver(procs, emu.port, tmp_path, zones_dir, extra_env=creds, autostart=False)
+            start_peer(procs, "delta", tmp_path / "delta_peer.log", zones_dir)   # the other robot (sim)
             probe = Probe()
             assert probe.wait(lambda: probe.last() is not None and probe.last().state == "UNCONFIGURED", 30.0)
             assert not probe.enable(True).success                      # not active: refused
@@ -153,8 +166,24 @@ def test_driver_over_dds(rcl, zones_dir, tmp_path):
             assert probe.wait(lambda: probe.last() is not None and probe.last().state == "DISABLED", 30.0), \
                 (tmp_path / "aubo_driver.log").read_text()[-3000:]
             assert probe.last().connected
-            # No scenario yet: enable works, motions are refused with that reason.
+            # Without control, enable is refused naming the lease; claimed: enable works. No scenario yet:
+            # motions are refused with that reason.
+            assert "no commander holds control" in probe.enable(True).message
+            assert probe.claim()[0]
             assert probe.enable(True).success
+            # A safety limit changed at run time is refused with the reason (never accepted and ignored).
+            from rcl_interfaces.srv import SetParameters
+            from rclpy.parameter import Parameter
+            pcli = probe.node.create_client(SetParameters, "aubo_driver/set_parameters")
+            assert pcli.wait_for_service(timeout_sec=10.0)
+            for name, v, why in (("max_joint_speed_rad_s", 0.1, "read-only after configure"),
+                                 ("max_joint_speed_rad_s", -5.0, "finite number >= 0"),
+                                 ("rpc_timeout_s", 0.1, "read at configure"), ("state_rate_hz", 5.0, "node starts"),
+                                 ("status_period_s", 0.2, "")):
+                fut = pcli.call_async(SetParameters.Request(parameters=[Parameter(name, value=v).to_parameter_msg()]))
+                assert probe.wait(fut.done, 10.0)
+                res = fut.result().results[0]
+                assert res.successful if not why else (not res.successful and why in res.reason), (name, res.reason)
             probe.send([Q0 + 0.02])
             assert probe.wait(lambda: any("no scenario" in r.reason for r in probe.rejected))
             probe.scenario("dosing")
@@ -187,7 +216,7 @@ def test_driver_over_dds(rcl, zones_dir, tmp_path):
             n_rej = len(probe.rejected)
             probe.send([first, q_bad], dt=3.0)
             assert probe.wait(lambda: len(probe.rejected) > n_rej)
-            assert probe.rejected[-1].reason.startswith("zone guard (dosing")
+            assert probe.rejected[-1].reason.startswith("zone check failed (dosing")
             assert probe.wait(lambda: probe.last().last_result == "refused")
             assert len(emu.motions()) == n_moves
 

@@ -85,9 +85,9 @@ def write_run(path, close=True):
     msgs.append((9.0, ABS(names.REJECTED), _string(payloads.Rejection(
         stamp_s=T0 + 9.0, node="/aliquot/aubo_driver", topic="aubo/joint_trajectory", reason="NaN in point 3").to_json())))
     msgs.append((9.5, ABS(names.AUBO_STATUS), _string('{"schema": "aliquot/RobotStatus/1", "robot": "aubo"')))
-    msgs.append((2.0, names.DIAGNOSTICS, _diag(2.0, 0, "aliquot/delta_driver", "ok", {"zone_margin_m": "0.042"})))
-    msgs.append((10.0, names.DIAGNOSTICS, _diag(10.0, 2, "aliquot/aubo_driver", "link lost", {})))
-    msgs.append((13.0, names.DIAGNOSTICS, _diag(13.0, 0, "aliquot/aubo_driver", "ok", {"zone_margin_m": "0.027"})))
+    msgs.append((2.0, names.DIAGNOSTICS, _diag(2.0, 0, "/aliquot/delta_driver", "ok", {"zone_margin_m": "0.042"})))
+    msgs.append((10.0, names.DIAGNOSTICS, _diag(10.0, 2, "/aliquot/aubo_driver", "link lost", {})))
+    msgs.append((13.0, names.DIAGNOSTICS, _diag(13.0, 0, "/aliquot/aubo_driver", "ok", {"zone_margin_m": "0.027"})))
     for t, tube in RELEASED:      # the sequencer's cycle-end marks (Table 2's cycle: photograph -> release)
         msgs.append((t, names.DIAGNOSTICS, _diag(t, 0, cycles_mod.MARK_STATUS, f"aubo_released tube {tube}",
                                                  {"mark": "aubo_released", "tube": "0", "tube_id": tube})))
@@ -157,8 +157,8 @@ def test_report_numbers_match_the_schedule(run):
     assert cs[0]["min_zone_margin_m"] == pytest.approx(0.031)
     assert cs[0]["robots"]["aubo"]["min_zone_margin_m"] == pytest.approx(0.031)
     assert cs[1]["min_zone_margin_m"] == pytest.approx(0.027) and cs[2]["min_zone_margin_m"] is None
-    assert rep["min_zone_margin_m"] == {"aliquot/aubo_driver": pytest.approx(0.027),
-                                   "aliquot/delta_driver": pytest.approx(0.042), "aubo": pytest.approx(0.031)}
+    assert rep["min_zone_margin_m"] == {"/aliquot/aubo_driver": pytest.approx(0.027),
+                                   "/aliquot/delta_driver": pytest.approx(0.042), "aubo": pytest.approx(0.031)}
     # Faults: rejection (9.0) and diagnostics error (10.0) in cycle 2; the delta FAULT (15.0) in cycle 3.
     assert [(f["kind"], f["t"]) for f in cs[1]["faults"]] == [("rejected", 9.0), ("diagnostics", 10.0)]
     assert [(f["kind"], f["reason"]) for f in cs[2]["faults"]] == [("fault", "drive alarm 21")]
