@@ -1,8 +1,9 @@
 """Move each robot of the running (emulated or real) cell once, from plain rclpy: the quick start's last step.
 
-What an HMI does, in order: publish the active zone scenario, enable both drivers, send each one a small
-joint-space motion that starts at its measured joints, and wait for the driver's status to report the
-motion finished. Run it with the drivers up and active:
+What an HMI does, in order: claim control of both drivers (a lease it renews while it runs), publish the
+active zone scenario, enable both drivers, send each one a small stamped joint-space motion that starts at
+its measured joints, wait for the driver's status to report the motion finished, and release control.
+Run it with the drivers up and active (and no other commander holding them, e.g. a sequencer's run):
 
     python docs/examples/move_robots.py [--scenario interaction] [--step 0.05]
 
@@ -15,6 +16,8 @@ import sys
 import time
 
 import rclpy
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParametersAtomically
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool
@@ -27,10 +30,11 @@ from aliquot_msgs_py import names, payloads, qos
 MOVES = {"delta": (["theta1", "theta2", "theta3"], [1.0, 1.0, 1.0]),
          "aubo": (["shoulder_joint", "upperArm_joint", "foreArm_joint", "wrist1_joint", "wrist2_joint",
                    "wrist3_joint"], [0.0, 0.0, 0.0, 0.0, 0.0, 4.0])}
+LEASE_S = 2.0   # the control lease asked for [s]; renewed every LEASE_S / 3 while this script spins
 
 
 class Hmi:
-    """A minimal HMI: status and joint states in; scenario, enable and trajectories out."""
+    """A minimal HMI: status and joint states in; control, scenario, enable and trajectories out."""
 
     def __init__(self, node):
         self.node = node
@@ -48,6 +52,12 @@ class Hmi:
                                      lambda m, r=r: self.joints.__setitem__(r, m), qos.STATE_QOS)
         node.create_subscription(String, names.REJECTED,
                                  lambda m: self.rejected.append(payloads.Rejection.from_msg(m)), qos.EVENTS_QOS)
+        # The single point of control: a driver takes scenario, enable and motions only from the node holding
+        # its lease (stop and disable from anyone). Claim, renew and release are one service per driver.
+        self.control = {r: node.create_client(SetParametersAtomically, names.driver_service(r, "claim_control"))
+                        for r in names.ROBOTS}
+        self.held: dict[str, bool] = dict.fromkeys(names.ROBOTS, False)
+        node.create_timer(LEASE_S / 3, self.renew)
 
     def spin_until(self, cond, timeout_s: float) -> bool:
         end = time.monotonic() + timeout_s
@@ -57,6 +67,36 @@ class Hmi:
             rclpy.spin_once(self.node, timeout_sec=0.05)
         return cond()
 
+    def claim(self, robot: str, release: bool = False):
+        """Claim (or renew, or release) `robot`'s control: holder = this node's full name, lease_s, release."""
+        def prm(name, **value):
+            return Parameter(name=name, value=ParameterValue(**value))
+        req = SetParametersAtomically.Request(parameters=[
+            prm("holder", type=ParameterType.PARAMETER_STRING, string_value=self.node.get_fully_qualified_name()),
+            prm("lease_s", type=ParameterType.PARAMETER_DOUBLE, double_value=LEASE_S),
+            prm("release", type=ParameterType.PARAMETER_BOOL, bool_value=release)])
+        return self.control[robot].call_async(req)
+
+    def renew(self) -> None:
+        """Renew the lease before it lapses: a lapsed lease (this script died or stopped spinning) stops and
+        disarms the robot."""
+        for r in names.ROBOTS:
+            if self.held[r]:
+                self.claim(r)
+
+    def claim_all(self, release: bool = False) -> str:
+        """Claim both drivers' control (release=True: give back what is held); '' or the drivers' refusals
+        (a refused claim names the holder)."""
+        if not release and not all(c.wait_for_service(timeout_sec=10.0) for c in self.control.values()):
+            return "a claim_control service is not available"
+        futs = {r: self.claim(r, release) for r in names.ROBOTS if not release or self.held[r]}
+        self.spin_until(lambda: all(f.done() for f in futs.values()), 10.0)
+        res = {r: f.result().result if f.done() else None for r, f in futs.items()}
+        for r, x in res.items():
+            self.held[r] = not release and x is not None and x.successful
+        return "; ".join(f"{r}: {x.reason if x else 'no answer'}" for r, x in res.items()
+                         if x is None or not x.successful)
+
     def enable(self, robot: str) -> str:
         cli = self.node.create_client(SetBool, names.driver_service(robot, "enable"))
         if not cli.wait_for_service(timeout_sec=10.0):
@@ -64,6 +104,7 @@ class Hmi:
         fut = cli.call_async(SetBool.Request(data=True))
         self.spin_until(fut.done, 20.0)
         res = fut.result()
+        self.node.destroy_client(cli)   # a driver counts the enable clients: leave none behind
         return "" if res is not None and res.success else (res.message if res else "no answer")
 
     def move(self, robot: str, step: float, duration_s: float = 2.0) -> str:
@@ -72,7 +113,8 @@ class Hmi:
         q0 = [float(js.position[list(js.name).index(n)]) for n in want]
         q1 = [q + step * k for q, k in zip(q0, scale, strict=True)]
         msg = JointTrajectory(joint_names=want)
-        msg.header.stamp = self.node.get_clock().now().to_msg()   # the motion's id in the status
+        # The stamp is the motion's id in the status, and its age is judged: 0 ("unstamped") is refused.
+        msg.header.stamp = self.node.get_clock().now().to_msg()
         for t, q in ((0.0, q0), (duration_s, q1), (2 * duration_s, q0)):
             pt = JointTrajectoryPoint(positions=q)
             pt.time_from_start.sec, pt.time_from_start.nanosec = int(t), int((t % 1) * 1e9)
@@ -103,9 +145,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"nothing from {', '.join(missing)} within {a.wait:g} s: are both drivers up and active? "
                   f"({', '.join(f'{r}: {hmi.status[r].state} {hmi.status[r].last_reason}' for r in hmi.status)})")
             return 1
+        err = hmi.claim_all()
+        if err:
+            print(f"control refused: {err}")
+            return 1
         hmi.scenario_pub.publish(payloads.Scenario(stamp_s=time.time(), scenario=a.scenario).to_msg())
         if not hmi.spin_until(lambda: all(hmi.status[r].scenario == a.scenario for r in names.ROBOTS), 10.0):
-            print(f"the drivers did not take scenario {a.scenario}: {[hmi.status[r].scenario for r in names.ROBOTS]}")
+            print(f"the drivers did not take scenario {a.scenario}: {[hmi.status[r].scenario for r in names.ROBOTS]}",
+                  *[f"rejected: {r.reason}" for r in hmi.rejected], sep="\n")
             return 1
         for robot in names.ROBOTS:
             err = hmi.enable(robot)
@@ -120,6 +167,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{robot}: moved and back, {hmi.status[robot].last_result}")
         return 0
     finally:
+        hmi.claim_all(release=True)   # give control back (the arming stays; a lapsed lease would disarm)
         node.destroy_node()
         rclpy.try_shutdown()
 

@@ -215,12 +215,33 @@ descriptions and ranges. Units are SI; paths that are relative resolve from the 
 
 DRIVERS_NOTE = """## Drivers
 
-Until their node shells declare them through a schema of their own (registered under the entry-point group
-`aliquot.parameters`, which puts them on this page), the drivers' parameters (`/aliquot/delta_driver`,
-`/aliquot/aubo_driver`) are documented with units and meaning in `config/delta_driver.yaml` and
-`config/aubo_driver.yaml` and in their package READMEs. The real cell's overrides are `config/hardware/*.yaml`
-([bringup.md](bringup.md)).
+Both drivers (`/aliquot/delta_driver`, `/aliquot/aubo_driver`) are the guarded-driver framework
+(`aliquot_planner/guarded/README.md`) with their own link parameters. The framework's parameters, the same
+name and meaning on both (each driver's own default in `config/<robot>_driver.yaml`):
+
+{table}
+
+**safety**: a safety limit, read-only once configured (`set_parameters` answers how to change it: deactivate,
+cleanup, set, configure); never negative or NaN. **live**: applied at once. **at start**: read when the node
+starts (its timers). Every other parameter is read at configure and refused after it, so nothing is accepted
+and ignored. The link, backend and device parameters of each driver are documented with units and meaning in
+`config/delta_driver.yaml` and `config/aubo_driver.yaml` and in the packages' READMEs; the rules between the
+robots (separation, scenario switch timeouts, meeting corridor) are the `safety:` section of `config/cell.yaml`.
+The real cell's overrides are `config/hardware/*.yaml` ([bringup.md](bringup.md)).
 """
+
+
+def drivers_note() -> str:
+    """The Drivers section: the framework's common parameters (guarded.node.COMMON_PARAMS) as a table."""
+    from aliquot_planner.guarded import node as gnode
+
+    rows = ["| name | default | when | meaning |", "|---|---|---|---|"]
+    for name, (default, meaning) in gnode.COMMON_PARAMS.items():
+        when = ("safety" if name in gnode.SAFETY else "live" if name in gnode.LIVE else
+                "at start" if name in gnode.AT_START else "configure")
+        shown = "''" if default == "" else str(default).lower() if isinstance(default, bool) else default
+        rows.append(f"| `{name}` | `{shown}` | {when} | {meaning.replace('|', '/')} |")
+    return DRIVERS_NOTE.format(table="\n".join(rows))
 
 
 def document() -> str:
@@ -230,7 +251,7 @@ def document() -> str:
         parts.append(f"## `/aliquot/{name}`\n\n{s.summary}\n\n{s.markdown()}\n" if s.summary else
                      f"## `/aliquot/{name}`\n\n{s.markdown()}\n")
     if not {"delta_driver", "aubo_driver"} <= set(schemas()):
-        parts.append(DRIVERS_NOTE)
+        parts.append(drivers_note())
     return "\n".join(parts)
 
 
