@@ -43,7 +43,8 @@ raw_cmd = st.tuples(st.just("raw"), names, st.lists(st.lists(wild, min_size=0, m
 # 0.6 rad at sane to too-fast timing, so many reach the zone check and some break the speed limit.
 vec = st.tuples(st.floats(-0.6, 0.6), st.floats(-0.6, 0.6), st.floats(-0.6, 0.6))
 near = st.one_of(st.tuples(st.floats(-0.04, 0.04), st.floats(-0.04, 0.04), st.floats(-0.04, 0.04)), vec)
-rel_stamp = st.one_of(st.just(0.0), st.floats(-0.8, 1.5).map(lambda age: ("age", age)), stamp)
+# Mostly fresh stamps (0 = unstamped is refused, and is in `stamp`), so many reach the zone check.
+rel_stamp = st.one_of(st.just(("age", 0.0)), st.floats(-0.3, 0.9).map(lambda age: ("age", age)), stamp)
 rel_cmd = st.tuples(st.just("relative"), st.permutations(list(JOINT_NAMES)), near, st.floats(0.0, 0.3),
                     st.lists(st.tuples(vec, st.floats(0.05, 0.6)), min_size=0, max_size=4), rel_stamp)
 cart_cmd = st.tuples(st.just("cartesian"), st.tuples(wild, wild, wild), st.floats(0.0, 1.0), stamp,
@@ -160,7 +161,7 @@ def test_fuzzed_commands_never_put_an_out_of_zone_setpoint_on_the_wire(rig, zone
     assert accepted >= 20 and zone_refusals >= 20, rig.results.most_common(25)
     # Independent re-check of everything the emulated arm received, with a freshly loaded guard.
     n, problems = recheck_events(list(dev.events), ZoneGuard.load(zones_dir, CELL), "dosing", LIMITS)
-    assert n == len(dev.setpoints) and n > 200
+    assert n == len(dev.setpoints) and n > 150   # most motions are stopped by the next burst: 1-2 setpoints each
     assert problems == [], problems[:5]
     outside = axis_points_outside(list(dev.events), zones_dir, "dosing", CELL)
     assert outside == [], outside[:5]

@@ -164,7 +164,8 @@ def check_against_arm(p: Points, q_now, joint_names, lim: Limits) -> Motion:
         knots, times = np.vstack([q0, pts]), np.concatenate([[0.0], t])
     if len(times) > 1:
         v_max = np.broadcast_to(lim.v_max, (len(ref),))
-        speed = np.abs(np.diff(knots, axis=0)) / np.diff(times)[:, None]
+        with np.errstate(over="ignore"):   # a huge step over a tiny interval is inf rad/s: refused below
+            speed = np.abs(np.diff(knots, axis=0)) / np.diff(times)[:, None]
         over = speed > v_max[None, :] * (1.0 + 1e-9)
         if np.any(over):
             k, j = np.argwhere(over)[0]
