@@ -1,8 +1,8 @@
 """The demo's cycle, simulated (DES) on its layout and measured as the contact monitor measures the cell: both
 robots' joints sampled as the drivers publish them (delta 50 Hz, AUBO 20 Hz), paired by stamp, the AUBO's payload
 switched by the scenario, the meeting rule. Every strategy keeps the payload clear by the configured separation,
-also with the AUBO's stamps off by 50 ms; their simultaneous departures (delta to the small tubes, AUBO to the spent
-rack) did not: the AUBO now leaves the line once the delta has reached the small tubes (aubo_leaves_after_delta)."""
+also with the AUBO's stamps off by 50 ms. The AUBO leaves the line once the delta has reached the small tubes
+(aubo_leaves_after_delta): needed on the substitute layout the demo once ran, a margin on Figure 26's."""
 import dataclasses
 from pathlib import Path
 
@@ -73,11 +73,24 @@ def test_every_strategy_keeps_the_payload_clear_by_the_separation(demo_setup, st
               f"({d['min_at']['delta_link']}/{d['min_at']['aubo_link']}), bore {d['min_bore_clearance_m'] * 1e3:.2f} mm")
 
 
-def test_leaving_together_brings_the_tool_to_the_held_tube(demo_setup):
-    """Without the sequencing, the photo strategy's departures breach the separation at the tube's mouth."""
+def test_leaving_together_keeps_the_separation_on_figure_26(demo_setup):
+    """On cell.yaml's layout (Figure 26) the departures' order is a margin, not what keeps them apart.
+
+    On the substitute layout the demo used before, the delta's departure to the small tubes and the AUBO's to the
+    spent rack, started together, brought the tool within the separation of the held tube's mouth; hence
+    aubo_leaves_after_delta. Measured on Figure 26, both orders keep the same least gap (the tool at the tube's
+    mouth during the meeting itself, 10.1-10.7 mm over the strategies), so leaving together must stay clear too.
+    """
     cell, setup, demo = demo_setup
-    together = dataclasses.replace(setup.params, aubo_leaves_after_delta=False)
-    series, sc, base = simulated(setup, cell, demo, "photo", together)
-    tally, _ = monitor.analyse(ClearanceModel(cell, base), series, sc, 0.1)
-    assert tally.breaches > 0
-    assert {(e.where.delta_link, e.where.aubo_link) for e in tally.events} == {("tool", "tube")}
+    gaps = {}
+    for together in (False, True):
+        params = dataclasses.replace(setup.params, aubo_leaves_after_delta=not together)
+        series, sc, base = simulated(setup, cell, demo, "photo", params)
+        model = ClearanceModel(cell, base)
+        tally, _ = monitor.analyse(model, series, sc, 0.1)
+        d = tally.to_dict()
+        assert tally.breaches == 0 and tally.contacts == 0, (together, d["min_at"])
+        assert (d["min_at"]["delta_link"], d["min_at"]["aubo_link"]) == ("tool", "tube")
+        gaps[together] = d["min_gap_m"]
+    assert min(gaps.values()) >= model.min_separation_m
+    assert abs(gaps[True] - gaps[False]) < 0.002, gaps
