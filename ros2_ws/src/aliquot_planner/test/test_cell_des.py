@@ -53,8 +53,9 @@ def route_length(a, b):
 
 @pytest.mark.parametrize("delay", [2.0, 4.0, 9.0])
 def test_photo_point_cycle_is_the_sum_of_its_segments(delay):
-    """Table 2's cycle: photograph -> delay -> flight -> intake -> the spent tube carried and put in its rack
-    under the tube limits (a, v1) -> released."""
+    """Table 2's cycle: photograph -> delay -> flight -> intake -> the delta off the line to the small tubes (the
+    AUBO leaves after it, aubo_leaves_after_delta) -> the spent tube carried and put in its rack under the tube
+    limits (a, v1) -> released."""
     r = run("photo", delay)
     lay, tm, p = SETUP.layout, SETUP.timing, SETUP.params
     app = lay.photo_point.copy()
@@ -63,9 +64,12 @@ def test_photo_point_cycle_is_the_sum_of_its_segments(delay):
     carry = trapezoid_by_hand(route_length(lay.photo_point, above), tm.tube_speed, tm.tube_accel)
     down = trapezoid_by_hand(p.aubo_rack_lift_m, min(p.aubo_rack_speed_mps, tm.tube_speed),
                              min(p.aubo_free_accel_mps2, tm.tube_accel))
+    # a height change rides along a fast move: its time is the flight over the larger of planar and vertical
+    off_line = fly_by_hand(max(np.linalg.norm((lay.small_tubes - app)[:2]), abs(lay.small_tubes[2] - app[2])))
+    assert p.aubo_leaves_after_delta
     for k, c in enumerate(r.cycle_times()):
         planar = np.linalg.norm((app - lay.new_tips)[:2])
-        expect = (delay + fly_by_hand(planar) + intake_by_hand(TUBES[k].levels_m) + carry + down
+        expect = (delay + fly_by_hand(planar) + intake_by_hand(TUBES[k].levels_m) + off_line + carry + down
                   + p.aubo_release_s)
         assert c == pytest.approx(expect, rel=1e-6)
         # the tip is installed (the delta released) exactly t0 after the photograph
@@ -162,9 +166,9 @@ def test_motion_latency_adds_per_moving_motion_on_the_path():
     a = run("photo", 4.0, 2)
     b = run("photo", 4.0, 2, setup=slow)
     # photograph -> release: one delta trajectory (the AUBO is steady at the point when the delta is released,
-    # so flight + intake go as one), then the AUBO's carry to the spent rack and its descent into it (the
-    # release is a dwell: no trajectory, no latency)
-    assert np.allclose(np.array(b.cycle_times()) - np.array(a.cycle_times()), 3 * lat, atol=1e-9)
+    # so flight + intake go as one), the delta's move off the line (the AUBO waits for it), then the AUBO's
+    # carry to the spent rack and its descent into it (the release is a dwell: no trajectory, no latency)
+    assert np.allclose(np.array(b.cycle_times()) - np.array(a.cycle_times()), 4 * lat, atol=1e-9)
     names = [i.name for i in a.intervals if i.robot == "delta" and i.tube == 0]
     assert "meet_and_intake" in names and "to_meeting_point" not in names
 
