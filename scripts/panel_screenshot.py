@@ -35,7 +35,7 @@ def main() -> int:
 
     zones = ensure_artifact(ROOT / "build" / "zones", ROOT / "config" / "cell.yaml")
     tmp = Path(tempfile.mkdtemp(prefix="panel_shot_"))
-    cell_cfg = demo_cell_config(tmp)
+    cell_cfg = demo_cell_config()
     seq_params = write_sequencer_params(tmp / "sequencer.yaml", {"delta_return_home": False})
     import yaml
 

@@ -35,7 +35,7 @@ def _seq_state(timeout_s=15.0):
 
 
 def test_the_cli_drives_the_running_cell(tmp_path, zones_dir):
-    cell_cfg = demo_cell_config(tmp_path)
+    cell_cfg = demo_cell_config()
     with Processes() as procs:
         start_sim_drivers(procs, tmp_path, zones_dir)
         probe = Probe()

@@ -7,20 +7,16 @@ import time
 
 import numpy as np
 import pytest
-import yaml
 
 from aliquot_planner.cell import cycle as cy
 from aliquot_planner.cell import des
 from aliquot_planner.cell import experiments as ex
 from aliquot_planner.cell.runner import CellRunner, Runner, Waiter, run_scripts
 from aliquot_planner.cell.trajectories import DriverLimits, TrajectoryPlanner
-from aliquot_planner.config import load_cell_config, repo_root
+from aliquot_planner.config import load_cell_config
 from aliquot_planner.zones.guard import ZoneGuard
 
-_C = load_cell_config()
-# the demo's layout (config/demo.yaml layout_override): cell.yaml's Fig. 26 sites fail the AUBO's IK today
-_DEMO = yaml.safe_load((repo_root() / "config" / "demo.yaml").read_text())
-CELL = dataclasses.replace(_C, raw={**_C.raw, "layout": {**_C.section("layout"), **_DEMO["layout_override"]}})
+CELL = load_cell_config()   # cell.yaml's layout (Figure 26), the one the demo runs
 K = 10.0          # the cell runs 10x faster (speeds x10, dwell times / 10), as the demo does
 
 

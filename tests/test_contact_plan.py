@@ -20,12 +20,9 @@ RATE_S = {"delta": 0.02, "aubo": 0.05}
 
 
 @pytest.fixture(scope="module")
-def demo_setup(tmp_path_factory, zones_dir):
+def demo_setup(zones_dir):
     demo = yaml.safe_load((ROOT / "config" / "demo.yaml").read_text())
-    raw = yaml.safe_load((ROOT / "config" / "cell.yaml").read_text())
-    raw["layout"] = {**raw["layout"], **(demo.get("layout_override") or {})}
-    p = tmp_path_factory.mktemp("contact_plan") / "cell.yaml"
-    p.write_text(yaml.safe_dump(raw))
+    p = ROOT / "config" / "cell.yaml"      # the demo runs cell.yaml's layout (Figure 26)
     cell = load_cell_config(p)
     return cell, ex.load_setup(p, None, zones_dir, float(demo["time_scale"]), cell=cell), demo
 

@@ -34,12 +34,9 @@ def start_sim_drivers(procs: Processes, logdir: Path, zones_dir: Path, *, delta=
     }
 
 
-def demo_cell_config(out: Path) -> Path:
-    """cell.yaml with the demo's layout (config/demo.yaml layout_override), the layout a sequencer run can
-    plan on (see config/demo.yaml)."""
-    from aliquot_planner.demo import load_demo_config, run_config
-
-    return run_config(ROOT / "config" / "cell.yaml", load_demo_config(None).get("layout_override"), out)
+def demo_cell_config() -> Path:
+    """The cell.yaml the demo runs: the checkout's, on its own layout (Figure 26)."""
+    return ROOT / "config" / "cell.yaml"
 
 
 def start_sequencer(procs: Processes, logdir: Path, zones_dir: Path, cell_cfg: Path, *overrides: str):
