@@ -335,9 +335,7 @@ class GuardedCore:
 
     def on_peer_joints(self, q, now: float | None = None) -> None:
         """The other robot's measured joints [rad], received now [s, monotonic]."""
-        with self.lock:
-            self.peer.q = np.asarray(q, float)
-            self.peer.q_t = self.clock.monotonic() if now is None else now
+        self.peer.update(q, self.clock.monotonic() if now is None else now)   # its own lock (PeerState)
 
     def on_peer_status(self, scenario, carrying, switch, now: float | None = None) -> str | None:
         """The other driver's status: its scenario and its switch answer; may complete a switch."""
@@ -382,14 +380,16 @@ class GuardedCore:
         if stale:
             return f"interaction: separation cannot be checked: {stale}"
         t0 = time.perf_counter()
-        gap = self.separation.check(self.robot, path, self._guard_carrying(), self.peer.q,
-                                    self.peer.carrying if self.peer.robot == "aubo" else None, self.peer.q_age(now))
+        peer_q, peer_t = self.peer.sample()
+        age = now - peer_t
+        gap = self.separation.check(self.robot, path, self._guard_carrying(), peer_q,
+                                    self.peer.carrying if self.peer.robot == "aubo" else None, age)
         self.sep_time_s += time.perf_counter() - t0
         if gap.ok:
             return None
         return (f"interaction: {self.robot} link {gap.own_link} comes within {gap.clearance_m + self.safety.min_separation_m:.4f} m "
                 f"of the {self.peer.robot}'s {gap.other_link} at sample {gap.sample} (grown by its travel before "
-                f"it stops; min_separation_m {self.safety.min_separation_m})")
+                f"it stops, its state {age:.3f} s old; min_separation_m {self.safety.min_separation_m})")
 
     def protective_stop(self, source: str, reason: str, separation_m: float | None = None) -> str:
         """A protective stop (the contact monitor's interlock): stop, latch FAULT until an explicit enable."""

@@ -135,8 +135,9 @@ class GuardedDriverNode(LifecycleNode):
                             callback_group=self._srv_cb)
         # The other robot (two-phase scenario switch, separation in interaction) and the protective stop.
         self.other = other_robot(r)
+        # its own group: a tick or a command check on another thread never holds the other robot's state back
         self.create_subscription(JointState, names.robot_topic(self.other, "joint_states"), self._on_peer_joints,
-                                 qos.STATE_QOS, callback_group=self._pub_cb)
+                                 qos.STATE_QOS, callback_group=MutuallyExclusiveCallbackGroup())
         self.create_subscription(String, names.robot_topic(self.other, "status"), self._on_peer_status,
                                  qos.LATCHED_QOS, callback_group=self._cb)
         self.create_subscription(String, names.PROTECTIVE_STOP, self._on_protective_stop,

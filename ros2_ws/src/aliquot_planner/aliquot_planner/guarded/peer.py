@@ -7,6 +7,7 @@ other robot's state must be, each robot's link-speed bound and stopping time).
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,7 @@ class SafetyParams:
     meeting_corridor_radius_m: float = 0.04
     link_speed_m_s: tuple[tuple[str, float], ...] = (("delta", 0.3), ("aubo", 0.3))
     stop_time_s: tuple[tuple[str, float], ...] = (("delta", 0.05), ("aubo", 0.15))
+    brake_time_s: tuple[tuple[str, float], ...] = (("delta", 0.025), ("aubo", 0.10))
     joint_speed_rad_s: tuple[tuple[str, float], ...] = (("delta", 3.0), ("aubo", 3.0))
 
     def speed(self, robot: str) -> float:
@@ -38,14 +40,19 @@ class SafetyParams:
     def stop(self, robot: str) -> float:
         return dict(self.stop_time_s)[robot]
 
+    def brake(self, robot: str) -> float:
+        return dict(self.brake_time_s)[robot]
+
     def joint_speed(self, robot: str) -> float:
         return dict(self.joint_speed_rad_s)[robot]
 
     def growth_m(self, robot: str, age_s: float, link_speed_m_s=None):
-        """How far `robot`'s links can travel before it stops when its state is age_s old [m]: the speed
-        (link_speed_m_s, or per link the smaller kinematic bound given) x (age + stopping time)."""
+        """How far `robot`'s links can travel before it stops when its state is age_s old [m]: the speed v
+        (link_speed_m_s, or per link the smaller kinematic bound given) over the age and the reaction part of
+        the stopping time, and v t_brake / 2 while braking at constant deceleration from v to rest."""
         v = self.speed(robot) if link_speed_m_s is None else np.minimum(self.speed(robot), link_speed_m_s)
-        return v * (max(age_s, 0.0) + self.stop(robot))
+        brake = min(self.brake(robot), self.stop(robot))
+        return v * (max(age_s, 0.0) + self.stop(robot) - 0.5 * brake)
 
 
 def safety_params(cell: CellConfig) -> SafetyParams:
@@ -77,6 +84,7 @@ def safety_params(cell: CellConfig) -> SafetyParams:
                                       "meeting_corridor_radius_m"),
         link_speed_m_s=per_robot("link_speed_m_s", d.link_speed_m_s),
         stop_time_s=per_robot("stop_time_s", d.stop_time_s),
+        brake_time_s=per_robot("brake_time_s", d.brake_time_s),
         joint_speed_rad_s=per_robot("joint_speed_rad_s", d.joint_speed_rad_s))
 
 
@@ -92,9 +100,26 @@ class PeerState:
     switch: dict | None = None
     status_t: float = -math.inf
 
+    def __post_init__(self) -> None:
+        # joints and their time are written and read as a pair under this lock only, never the core's: the
+        # core's lock is held through a control tick or a command's checks, and a measurement waiting on it
+        # would age (the growth of the other robot is its speed times this age)
+        self._q_lock = threading.Lock()
+
+    def update(self, q, t: float) -> None:
+        """The other robot's joints q [rad], received at t [s, monotonic]."""
+        q = np.asarray(q, float)
+        with self._q_lock:
+            self.q, self.q_t = q, float(t)
+
+    def sample(self) -> tuple[np.ndarray | None, float]:
+        """(joints, time received) as one pair."""
+        with self._q_lock:
+            return self.q, self.q_t
+
     def q_age(self, now: float) -> float:
         """Age of the measured joints [s] (inf when never heard)."""
-        return now - self.q_t
+        return now - self.sample()[1]
 
     def stale(self, now: float, max_age_s: float) -> str | None:
         """Why the other robot's state cannot be relied on, or None."""
