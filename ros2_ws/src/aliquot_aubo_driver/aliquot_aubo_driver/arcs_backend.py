@@ -166,6 +166,32 @@ class ArcsBackend(AuboBackend):
                                           {"a": float(a), "blend_radius": 0.0, "duration": float(duration),
                                            "q": qc, "v": float(v)}))
 
+    def move_joints(self, points) -> None:
+        """All the moves back to back in one exchange (call_many), their codes checked in order: a trajectory
+        of N points costs one round trip, so the state poll that waits on the core's lock is not held off
+        for N (a 40-point motion held the AUBO's joint_states for 0.5 s on a loaded machine, and the delta's
+        separation check grows the AUBO by that age)."""
+        calls = []
+        for q, a, v, duration in points:
+            qc = [float(x) for x in self.joint_map.to_ctrl(q)]
+            calls.append((f"{self.robot}.MotionControl.moveJoint",
+                          {"a": float(a), "blend_radius": 0.0, "duration": float(duration), "q": qc, "v": float(v)}))
+        if not calls:
+            return
+        t0 = time.perf_counter()
+        self.calls += len(calls)
+        try:
+            codes = self.client.call_many(calls)
+        except ConnectionLost as exc:
+            self.errors += 1
+            raise ConnectionLostError(str(exc), method=exc.method) from exc
+        except ArcsError as exc:
+            self.errors += 1
+            raise BackendError(str(exc), code=exc.code, method=exc.method) from exc
+        self._rtt.append(time.perf_counter() - t0)
+        for code in codes:
+            check_code("moveJoint", code)
+
     def stop(self, acc: float) -> None:
         check_code("stopJoint", self._rob("MotionControl.stopJoint", {"acc": float(acc)}))
 

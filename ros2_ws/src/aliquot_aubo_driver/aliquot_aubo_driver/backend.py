@@ -158,6 +158,12 @@ class AuboBackend(abc.ABC):
     def move_joint(self, q, a: float, v: float, duration: float) -> None:
         """Queue one joint move to q (paper convention) [rad] with a [rad/s^2], v [rad/s], duration [s]."""
 
+    def move_joints(self, points) -> None:
+        """Queue joint moves in order, points of (q, a, v, duration); the first one refused raises (the caller
+        then stops, which drops what was queued). A backend may send them in one exchange."""
+        for q, a, v, duration in points:
+            self.move_joint(q, a, v, duration)
+
     @abc.abstractmethod
     def stop(self, acc: float) -> None:
         """Brake at acc [rad/s^2] and drop every queued motion."""

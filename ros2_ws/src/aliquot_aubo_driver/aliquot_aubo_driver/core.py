@@ -165,8 +165,8 @@ class DriverCore(GuardedCore):
         self._active_path = q.copy()
         self._active_sent_at, self._seen_busy = time.monotonic(), False
         try:
-            for qk, dt in zip(q, dts, strict=True):
-                self.backend.move_joint(qk, self.p.max_joint_accel_rad_s2, self.p.max_joint_speed_rad_s, float(dt))
+            self.backend.move_joints([(qk, self.p.max_joint_accel_rad_s2, self.p.max_joint_speed_rad_s, float(dt))
+                                      for qk, dt in zip(q, dts, strict=True)])
         except CommandNotExecuted as exc:
             self.stop(f"controller did not take the motion: {exc}")
             self.last_result = "aborted"
