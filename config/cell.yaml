@@ -343,3 +343,5 @@ safety:
                                                # the demo runs the AUBO at 2.5, the i5 controller allows 3.11)
   stop_time_s: {delta: 0.05, aubo: 0.15}       # from link_speed: delta ~1 rad/s at 40 rad/s^2 (25 ms) + a 20 ms
                                                # tick; AUBO <= 0.6 rad/s at stop_accel 6 rad/s^2 (0.1 s) + a 50 ms poll
+  brake_time_s: {delta: 0.025, aubo: 0.10}     # the braking part of stop_time_s: constant deceleration from the
+                                               # speed to rest covers half the distance at full speed

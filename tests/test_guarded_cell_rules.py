@@ -147,10 +147,32 @@ def test_in_interaction_a_motion_into_the_other_robot_is_refused(guard):
         d.release()
 
 
-def test_the_meeting_in_the_corridor_is_exempt_and_only_it(guard):
+def test_the_meeting_in_the_corridor_is_exempt_and_only_it(guard, zones_dir):
+    """The meeting is the contact monitor's (the tip over the mouth or in the bore, cell.contact.tip_in_meeting)
+    with the tube on the line: the tool and platform against the tube and gripper are exempt there; the tip
+    beside the tube, still inside the line's corridor, is not (the tool/tube pair was once exempt anywhere in
+    the corridor)."""
+    from aliquot_planner.cell import experiments as ex
+    from aliquot_planner.cell import joints
+    from aliquot_planner.kinematics import payload as pl
+
     sep = SeparationCheck(CELL, guard.base, SAFETY)
     line0 = np.array(CELL.section("layout")["photo_point_m"])
     assert sep.in_corridor(line0) and not sep.in_corridor(line0 + [SAFETY.meeting_corridor_radius_m + 0.01, 0, 0])
+    params = ex.load_setup(cell=CELL, zones_dir=zones_dir).params      # the AUBO base of the zones artifact
+    q_aubo = joints.aubo_joints(line0[None], np.array([params.grip_turn_line_rad]), CELL, params, None)[0]
+    mouth, _ = pl.tube_mouth_axis(q_aubo, CELL.aubo, guard.base)
+    assert np.allclose(mouth, line0, atol=1e-3)
+    inside = joints.delta_joints((mouth - [0.0, 0.0, 0.03])[None], CELL)      # the tip 30 mm down the bore
+    beside = joints.delta_joints((mouth + [0.03, 0.0, -0.02])[None], CELL)    # 30 mm off the axis, below the mouth
+    g_in = sep.check("delta", inside, None, q_aubo, "tube", 0.0)
+    g_out = sep.check("delta", beside, None, q_aubo, "tube", 0.0)
+    exempt = {(d, a) for d in ("tool", "platform_12", "platform_23", "platform_31") for a in ("tube", "gripper")}
+    assert (g_in.own_link, g_in.other_link) not in exempt, g_in
+    assert not g_out.ok and g_out.other_link in ("tube", "gripper"), g_out
+    # the AUBO's side of the same check sees the same meeting
+    g_a = sep.check("aubo", q_aubo[None], "tube", inside[0], None, 0.0)
+    assert (g_a.other_link, g_a.own_link) not in exempt, g_a
 
 
 def test_a_protective_stop_faults_until_an_explicit_enable(guard):

@@ -37,6 +37,26 @@ MEETING_PAYLOAD = ("tube", "gripper")
 DEFAULT_MIN_SEPARATION_M = 0.010
 
 
+def tip_in_meeting(tip, mouth, u, corridor_m: float, tube_length_m: float, bore_radius_m: float):
+    """The meeting rule for dosing tips (..., 3) and held tubes (mouth (..., 3), unit axis u out of the mouth)
+    [m]: (in the meeting, inside the bore, depth below the mouth [m], distance from the axis [m]). In the
+    meeting: above the mouth within corridor_m of the axis and at most corridor_m above it, or inside the bore
+    (at or below the mouth, above the bottom, within the bore radius). The contact monitor and the drivers'
+    separation check share it, so the meeting is one thing in the whole cell."""
+    rel = np.asarray(tip, float) - np.asarray(mouth, float)
+    depth = -np.sum(rel * u, axis=-1)                       # below the mouth > 0 [m]
+    radial = np.linalg.norm(rel + depth[..., None] * u, axis=-1)
+    approach = (depth < 0.0) & (depth >= -corridor_m) & (radial <= corridor_m)
+    inside = (depth >= 0.0) & (depth <= tube_length_m) & (radial <= bore_radius_m)
+    return approach | inside, inside, depth, radial
+
+
+def meeting_corridor(cell: CellConfig, min_separation_m: float) -> float:
+    """The approach region's radius and height above the mouth [m]: at its boundary the tool's and the
+    tube's capsules are at least min_separation_m apart."""
+    return cell.delta.link_radius["tool"] + cell.aubo.payload.tube_radius_m + min_separation_m
+
+
 def min_separation(cell: CellConfig) -> float:
     """cell.yaml safety.min_separation_m [m] (the least link clearance outside the meeting), 0.010 if absent."""
     v = float((cell.section("safety") or {}).get("min_separation_m", DEFAULT_MIN_SEPARATION_M))
@@ -147,8 +167,7 @@ class ClearanceModel:
         if not np.all(np.isfinite(self.base)):
             raise ValueError(f"AUBO base must be finite, got {self.base}")
         self.min_separation_m = min_separation(cell) if min_separation_m is None else float(min_separation_m)
-        pg = cell.aubo.payload
-        self.corridor_m = cell.delta.link_radius["tool"] + pg.tube_radius_m + self.min_separation_m
+        self.corridor_m = meeting_corridor(cell, self.min_separation_m)
 
     def evaluate(self, theta, q, carrying: str | None) -> Evaluation:
         """Clearances for drive angles theta (N, 3) [rad] and AUBO joints q (N, 6) [rad] with a payload."""
@@ -171,12 +190,8 @@ class ClearanceModel:
             pg = self.cell.aubo.payload
             tip = seg_d[:, TOOL, 1]
             mouth, u = pl.tube_mouth_axis(q, self.cell.aubo, self.base)
-            rel = tip - mouth
-            depth = -np.sum(rel * u, axis=-1)                       # below the mouth > 0 [m]
-            radial = np.linalg.norm(rel + depth[:, None] * u, axis=-1)
-            approach = (depth < 0.0) & (depth >= -self.corridor_m) & (radial <= self.corridor_m)
-            inside = (depth >= 0.0) & (depth <= pg.tube_length_m) & (radial <= pg.tube_bore_radius_m)
-            meeting = approach | inside
+            meeting, inside, depth, radial = tip_in_meeting(tip, mouth, u, self.corridor_m, pg.tube_length_m,
+                                                            pg.tube_bore_radius_m)
             bore = np.where(inside, np.minimum(pg.tube_bore_radius_m - radial, pg.tube_length_m - depth), np.nan)
             for name in MEETING_PAYLOAD:
                 j = names.index(name)

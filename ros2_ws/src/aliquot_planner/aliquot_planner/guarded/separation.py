@@ -4,9 +4,11 @@ Every link of the robot that moves (its sampled path, payload included) against 
 its latest measured joints, each of those grown by what the other can travel before it stops
 (SafetyParams.growth_m: per link the smaller of the robot's link-speed cap and the kinematic bound of
 its joint speeds at the measured pose, times the state's age plus the stopping time). The least clearance (axis distance - both radii - growth) must be at least
-`min_separation_m`. Only the meeting itself is exempt: the pair (the delta's dosing tool, the AUBO's held
-tube) while both lie in the meeting corridor, the horizontal band of radius meeting_corridor_radius_m around
-the layout's line of interaction (photo_point_m along interaction_direction for interaction_segment_length_m).
+`min_separation_m`. Only the meeting itself is exempt, as the contact monitor defines it (cell.contact.
+tip_in_meeting): while the dosing tip is over the held tube's mouth or inside its bore, and the tube lies in
+the meeting corridor (the horizontal band of radius meeting_corridor_radius_m around the layout's line of
+interaction, photo_point_m along interaction_direction), the delta's tool and platform against the tube and
+the gripper are the designed contact.
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from aliquot_planner.cell.contact import MEETING_PAYLOAD, meeting_corridor, tip_in_meeting
 from aliquot_planner.config import CellConfig
 from aliquot_planner.guarded.peer import SafetyParams
 from aliquot_planner.interaction.line import line_from_config
@@ -113,12 +116,46 @@ class SeparationCheck:
         step = np.linalg.norm(np.diff(seg, axis=0), axis=-1).max(axis=(1, 2))
         return float(np.nanmax(step / np.diff(np.asarray(times_s, float))))
 
+    def meeting(self, robot, dense, own_seg, own_n, carrying, other_q, oth_seg, oth_n, other_carrying,
+                grow_m: float = 0.0):
+        """The path samples in the meeting and the exempt pairs there: (rows, delta link indices, payload link
+        indices), None when the AUBO holds no tube. The meeting is the contact monitor's (cell.contact.
+        tip_in_meeting: the tip in the approach region above the mouth or inside the bore), with the held
+        tube's axis in the corridor around the line of interaction; there the delta's tool and platform
+        against the tube and the gripper are the designed contact, every other pair is checked."""
+        aubo_carrying = other_carrying if robot == "delta" else carrying
+        if aubo_carrying != "tube":
+            return None
+        pg = self.cell.aubo.payload
+        if robot == "delta":
+            tips = own_seg[:, own_n.index("tool"), 1]                              # (K, 3)
+            mouth, u = pl.tube_mouth_axis(np.asarray(other_q, float), self.cell.aubo, self.base)
+            tube = oth_seg[oth_n.index("tube")]                                     # (2, 3)
+            tube_in = np.full(len(tips), bool(np.all(self.in_corridor(tube))))
+            a_names = oth_n
+        else:
+            tips = np.broadcast_to(oth_seg[oth_n.index("tool"), 1], (len(dense), 3))
+            mouth, u = pl.tube_mouth_axis(dense, self.cell.aubo, self.base)         # (K, 3) each
+            tube_in = np.all(self.in_corridor(own_seg[:, own_n.index("tube")]), axis=-1)
+            a_names = own_n
+        # the approach region grows with the other robot: at its boundary the tool and the tube are still
+        # min_separation_m apart after the growth, so entering it never passes through a refusal
+        corridor = meeting_corridor(self.cell, self.safety.min_separation_m) + grow_m
+        meet = tip_in_meeting(tips, mouth, u, corridor, pg.tube_length_m, pg.tube_bore_radius_m)[0] & tube_in
+        rows = np.nonzero(meet)[0]
+        if not len(rows):
+            return None
+        d_idx = [i for i, k in enumerate(dk.LINK_KIND) if k in ("tool", "platform")]
+        a_idx = [a_names.index(n) for n in MEETING_PAYLOAD if n in a_names]
+        return rows, d_idx, a_idx
+
     def check(self, robot: str, path, carrying: str | None, other_q, other_carrying: str | None,
               other_age_s: float) -> Gap:
         """The least clearance of path (K, n) against the other robot at other_q, less min_separation_m; the
         sample index counts the densified path's samples."""
         other = "aubo" if robot == "delta" else "delta"
-        own_seg, own_r, own_n = self.links(robot, densify(np.atleast_2d(path), MAX_STEP_RAD), carrying)
+        dense = densify(np.atleast_2d(np.asarray(path, float)), MAX_STEP_RAD)
+        own_seg, own_r, own_n = self.links(robot, dense, carrying)
         oth_seg, oth_r, oth_n, vbound = self._other(other, other_q, other_carrying)
         if not np.all(np.isfinite(oth_seg)):
             return Gap(-math.inf, -1, "", "the other robot's measured pose does not assemble")
@@ -127,11 +164,13 @@ class SeparationCheck:
                                 oth_seg[None, None, :, 1])
         gap = dist - own_r[None, :, None] - (oth_r + grow)[None, None, :] - self.safety.min_separation_m
         gap = np.where(np.isnan(gap), -math.inf, gap)     # an unassemblable delta sample counts as contact
-        tool, tube = ("tool", "tube") if robot == "delta" else ("tube", "tool")
-        if tool in own_n and tube in oth_n:
-            i, j = own_n.index(tool), oth_n.index(tube)
-            own_in = np.all(self.in_corridor(own_seg[:, i]), axis=-1)           # (K,) both ends inside
-            oth_in = bool(np.all(self.in_corridor(oth_seg[j])))
-            gap[:, i, j] = np.where(own_in & oth_in, math.inf, gap[:, i, j])
+        meet = self.meeting(robot, dense, own_seg, own_n, carrying, other_q, oth_seg, oth_n, other_carrying,
+                            float(np.max(grow)))
+        if meet is not None:
+            rows, d_idx, a_idx = meet
+            if robot == "delta":
+                gap[np.ix_(rows, d_idx, a_idx)] = math.inf
+            else:
+                gap[np.ix_(rows, a_idx, d_idx)] = math.inf
         k, a, b = np.unravel_index(int(np.argmin(gap)), gap.shape)
         return Gap(float(gap[k, a, b]), int(k), own_n[a], oth_n[b])
