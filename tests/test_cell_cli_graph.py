@@ -116,5 +116,10 @@ def test_the_cli_drives_the_running_cell(tmp_path, zones_dir):
             # the run ends on the stop (the drivers are stopped first: the sequencer may see their stop first)
             assert state in ("FAULT", "IDLE") and "stop" in snap["sequencer"]["error"], snap["sequencer"]
             assert probe.until(lambda: all(probe.state(r) != "MOVING" for r in ROBOTS), 10)
+            # ... and gives control back with the run: the operator re-arms the robots between runs
+            assert probe.until(lambda: all(probe.status[r].extra.get("control", {}).get("holder") in (None, "")
+                                           for r in ROBOTS), 15), {r: probe.status[r].extra for r in ROBOTS}
+            rc, out, text = run_cli("enable", "--timeout", "30")
+            assert rc == 0 and out["ok"], text
         finally:
             probe.close()

@@ -17,6 +17,10 @@ from aliquot_planner.cell import cycle as cy
 from aliquot_planner.cell import joints
 from aliquot_planner.cell.trajectories import TrajectoryPlanner, is_still
 
+#: In `interaction` a trajectory's fastest link stays at this fraction of safety.link_speed_m_s (the drivers
+#: measure the same chord speeds between the same samples; the margin absorbs the stamp's rounding).
+LINK_SPEED_MARGIN = 0.95
+
 #: The action kinds (cell.cycle actions' `kind`), each a Runner method.
 KINDS = ("move", "wait", "poll", "signal", "until", "now", "set_scenario", "set_carrying", "photograph",
          "get_plan", "tip_installed", "mark", "goto")
@@ -171,6 +175,26 @@ class CellRunner(Runner):
         self.tubes: dict[int, dict] = {}
         self.intervals: list[dict] = []
         self.marks: list[dict] = []
+        self._separation = None          # the drivers' link-speed measure (within_link_speed), built on first use
+
+    def within_link_speed(self, robot: str, t: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The sample times t [s] of a joint path q, slowed (never sped up) so that in `interaction` no link
+        moves faster than the robot's safety.link_speed_m_s: each driver refuses a motion over it, since the
+        other driver's separation check grows this robot by that speed. A margin keeps rounding off the cap."""
+        if self.scenario[0] != "interaction" or self.guard is None or len(t) < 2:
+            return t
+        if self._separation is None:
+            from aliquot_planner.guarded.peer import safety_params
+            from aliquot_planner.guarded.separation import SeparationCheck
+
+            self._separation = SeparationCheck(self.planner.cell, self.guard.base, safety_params(self.planner.cell))
+        sep = self._separation
+        carrying = self.scenario[1] if robot == "aubo" else None
+        v = sep.max_link_speed(robot, q, t, carrying)
+        cap = LINK_SPEED_MARGIN * sep.safety.speed(robot)
+        if not v > cap:
+            return t
+        return t[0] + (t - t[0]) * (v / cap)
 
     # --- actions
     def move(self, robot: str, act: cy.Move) -> float:
@@ -187,7 +211,8 @@ class CellRunner(Runner):
             if jump > 0.05:
                 raise CycleAborted(f"{robot} is {jump:.3f} rad from the start of {motion.name}")
             q[0] = q_now
-            self.port.execute(robot, t, q, motion.name, motion.duration)
+            t = self.within_link_speed(robot, t, q)
+            self.port.execute(robot, t, q, motion.name, max(motion.duration, float(t[-1])))
         t1 = self.port.now()
         self.intervals.append({"robot": robot, "name": motion.name, "tube": act.tube, "t0": t0, "t1": t1,
                                "planned_s": motion.duration})

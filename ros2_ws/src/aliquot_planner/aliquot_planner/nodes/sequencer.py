@@ -275,6 +275,11 @@ class Sequencer(Node):
             self.state = "IDLE"
             self.get_logger().info("run finished: " + ", ".join(
                 f"{k}: {v.get('cycle_s', float('nan')):.2f} s" for k, v in self.run_info["tubes"].items()))
+        # control goes back with the run: an operator (panel, `aliquot cell enable`) re-arms a faulted robot
+        # between runs, which a held lease would refuse; the next start claims again
+        ok, why = self.control.release(timeout=float(self.p("event_timeout_s")))
+        if not ok:
+            self.get_logger().warning(f"control release not confirmed by every driver: {why}")
         self.run_info["error"] = self.error
         self.run_info["finished_s"] = self.now()
         self._write_results()
