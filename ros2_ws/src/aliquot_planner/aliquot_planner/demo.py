@@ -53,6 +53,7 @@ class Cell:
         self.logs = out / "logs"
         self.logs.mkdir(parents=True, exist_ok=True)
         self.pty = None
+        self.aubo_port: int | None = None
         self.node = None
         self.executor = None
         self._clients: dict = {}
@@ -64,6 +65,7 @@ class Cell:
         self.tally = demo_judge.StatusTally()       # refusals and faults in the drivers' statuses
         self.scenarios = demo_judge.ScenarioLog()   # the sequencer's scenario switches
         self.lock = threading.Lock()
+        self.named: dict[str, tuple[list[str], subprocess.Popen]] = {}   # name -> (first argv, process)
 
     # ----------------------------------------------------------------------------------- processes
     def ros(self, exe: str, params_file: str, *overrides: str, name: str | None = None) -> subprocess.Popen:
@@ -72,26 +74,46 @@ class Cell:
         argv = [exe, "--ros-args", "-r", "__ns:=/aliquot", "--params-file", str(pf)]
         for o in (*overrides, f"zones_dir:={self.zones}") if exe != "recorder" else overrides:
             argv += ["-p", o]
-        return self.procs.start(argv, env=self.env, log=self.logs / f"{name or exe}.log", cwd=ROOT)
+        return self.start(name or exe, argv)
 
-    def start_devices(self, cell_cfg: Path) -> None:
-        """Emulators, drivers on the real backends, vision, recorder and contact monitor."""
+    def start(self, name: str, argv: list[str]) -> subprocess.Popen:
+        """Start a process under a name (its log is logs/<name>.log); restart(name) starts it again."""
+        p = self.procs.start(argv, env=self.env, log=self.logs / f"{name}.log", cwd=ROOT)
+        self.named[name] = (self.named[name][0] if name in self.named else argv, p)
+        return p
+
+    def restart(self, name: str, extra_args: tuple[str, ...] = (), kill: bool = False) -> subprocess.Popen:
+        """Stop a named process (SIGKILL at once when kill: a crash, not a shutdown) and start it again with its
+        first arguments and extra_args."""
+        import signal
+
+        argv, p = self.named[name]
+        if kill and p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(5.0)
+        self.procs.stop(p, timeout=5.0)
+        self.procs.procs.remove(p)
+        return self.start(name, [*argv, *extra_args])
+
+    def start_devices(self, cell_cfg: Path, delta_emulator_args: tuple[str, ...] = ()) -> None:
+        """Emulators, drivers on the real backends, vision, recorder and contact monitor (delta_emulator_args:
+        more arguments for the delta emulator, e.g. a control socket)."""
         from aliquot_msgs_py.pty_pair import PtyPair
 
         self.pty = PtyPair(process=True)
         log(f"Modbus RTU line: pseudo-terminals {self.pty.a} <-> {self.pty.b}")
-        self.procs.start(["delta_emulator", "--register-map", str(ROOT / "config" / "delta_modbus.yaml"),
-                          "--serial", self.pty.a], env=self.env, log=self.logs / "delta_emulator.log", cwd=ROOT)
+        self.start("delta_emulator", ["delta_emulator", "--register-map", str(ROOT / "config" / "delta_modbus.yaml"),
+                                      "--serial", self.pty.a, *delta_emulator_args])
         port_file = self.out / "aubo_port"
         port_file.unlink(missing_ok=True)
-        self.procs.start(["aubo_emulator", "--host", "127.0.0.1", "--port", "0", "--port-file", str(port_file)],
-                         env=self.env, log=self.logs / "aubo_emulator.log", cwd=ROOT)
+        self.start("aubo_emulator", ["aubo_emulator", "--host", "127.0.0.1", "--port", "0", "--port-file",
+                                     str(port_file)])
         deadline = time.monotonic() + 10.0
         while not port_file.exists():
             if time.monotonic() > deadline:
                 raise RuntimeError("aubo_emulator did not report its port")
             time.sleep(0.05)
-        port = int(port_file.read_text().strip())
+        port = self.aubo_port = int(port_file.read_text().strip())
         log(f"ARCS emulator on 127.0.0.1:{port}")
         a, d = self.cfg.get("aubo_driver", {}), self.cfg.get("delta_driver", {})
         self.ros("delta_driver", "delta_driver.yaml", "backend:=modbus", "autostart:=true", "transport:=rtu",
