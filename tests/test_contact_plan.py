@@ -91,3 +91,42 @@ def test_leaving_together_keeps_the_separation_on_figure_26(demo_setup):
         gaps[together] = d["min_gap_m"]
     assert min(gaps.values()) >= model.min_separation_m
     assert abs(gaps[True] - gaps[False]) < 0.002, gaps
+
+
+def separation_refusals(cell, series, sc, base, age_s=0.05):
+    """Every pair the drivers' separation check (guarded.separation, the other robot's state age_s old) refuses
+    along the simulated cycle: {(checking robot, own link, other link): (least clearance beyond the limit [m], t)}."""
+    from aliquot_planner.guarded.peer import safety_params
+    from aliquot_planner.guarded.separation import SeparationCheck
+
+    sep = SeparationCheck(cell, base, safety_params(cell))
+    td, qd = series["delta"]
+    ta, qa = series["aubo"]
+    stamps = np.array([c[0] for c in sc.changes])
+    out = {}
+    for i in range(0, len(td), 2):
+        j = min(int(np.searchsorted(ta, td[i])), len(ta) - 1)
+        k = int(np.searchsorted(stamps, td[i], side="right")) - 1
+        if k < 0 or sc.changes[k][1] != "interaction":
+            continue
+        carrying = None if sc.changes[k][2] in (None, "none") else sc.changes[k][2]
+        for robot, q, oq in (("delta", qd[i], qa[j]), ("aubo", qa[j], qd[i])):
+            g = sep.check(robot, q[None], carrying if robot == "aubo" else None, oq,
+                          carrying if robot == "delta" else None, age_s)
+            key = (robot, g.own_link, g.other_link)
+            if not g.ok and (key not in out or g.clearance_m < out[key][0]):
+                out[key] = (g.clearance_m, float(td[i]))
+    return out
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "issue 15 against this layout: the separation check grows the other robot by its link-speed cap x (state "
+    "age + stopping time), 30-45 mm for the AUBO, while the meeting brings the delta's platform within ~25 mm of "
+    "the AUBO's flange and wrist and the waiting tool within ~40 mm of the arriving tube; the cycle is refused "
+    "(the measured pairs are in the issue's note). Strict: it fails the suite once the layout or the model is fixed."))
+@pytest.mark.parametrize("strategy", ["photo", "motion"])
+def test_the_cycle_passes_the_drivers_separation_check(demo_setup, strategy):
+    cell, setup, demo = demo_setup
+    series, sc, base = simulated(setup, cell, demo, strategy)
+    refused = separation_refusals(cell, series, sc, base)
+    assert refused == {}, {k: (round(v[0] * 1e3, 1), round(v[1], 2)) for k, v in refused.items()}

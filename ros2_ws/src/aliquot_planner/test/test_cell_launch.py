@@ -28,8 +28,10 @@ def test_launch_file_compiles_and_names_real_executables():
         if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "Node":
             kw = {k.arg: k.value.value for k in call.keywords if isinstance(k.value, ast.Constant)}
             nodes.append((kw["package"], kw["executable"]))
+    # the demo's graph, and the operator panel a lab runs beside it
     assert {e for _, e in nodes} == {"delta_driver", "aubo_driver", "coordinator", "sequencer", "sim_vision",
-                                     "recorder", "contact_monitor"}
+                                     "recorder", "contact_monitor", "robot_markers", "zones_publisher",
+                                     "operator_panel"}
     for pkg, exe in nodes:
         assert exe in scripts[pkg], f"{pkg} declares no console script {exe}"
     cmds = [ast.literal_eval(e.elts[0]) for e in ast.walk(tree)
