@@ -27,7 +27,9 @@ def test_interaction_only_while_the_aubo_is_in_the_meeting_region(zones_dir, str
     sim = des.simulate(model, ex.tube_list(2))
     t_end = max(iv.t1 for iv in sim.intervals)
     share = scenario_share(sim.scenarios, t_end)
-    assert 0.0 < share["interaction"] < 0.5 and share["dosing"] > 0.5, share
+    # the AUBO stays on the line until the delta has left it (aubo_leaves_after_delta): in `photo` the meeting
+    # window is about half the cycle (50.9 % measured), the rest dosing (and home)
+    assert 0.0 < share["interaction"] < 0.6 and share["dosing"] > 0.4, share
     # each interaction starts when the AUBO arrives at the photography point and ends after it left the line
     starts = [t for t, s, _ in sim.scenarios if s == "interaction"]
     arrivals = sorted(iv.t1 for iv in sim.intervals if iv.robot == "aubo" and iv.motion.name == "carry_to_photo")

@@ -22,16 +22,18 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def declared(node: str) -> set[str]:
-    """The parameters a node declares: its schema; the drivers' PARAMS tables until their shells use one."""
+    """The parameters a node declares: its schema; a driver's, the framework's common ones with its own
+    (guarded.node: the shell declares {**COMMON_PARAMS, **PARAMS})."""
     registered = paramschema.schemas()
     if node in registered:
         return set(registered[node].names())
+    from aliquot_planner.guarded.node import COMMON_PARAMS
     if node == "delta_driver":
         from aliquot_delta_driver import node as dn
-        return set(dn.PARAMS)
+        return set(COMMON_PARAMS) | set(dn.PARAMS)
     if node == "aubo_driver":
         from aliquot_aubo_driver import node as an
-        return set(an.AuboDriverNode.PARAMS)
+        return set(COMMON_PARAMS) | set(an.AuboDriverNode.PARAMS)
     raise KeyError(node)
 
 
