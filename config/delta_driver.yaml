@@ -34,6 +34,8 @@
     max_points: 20000                       # largest trajectory
     max_duration_s: 120.0                   # longest trajectory [s]
     heartbeat_timeout_s: 0.5                # device heartbeat unchanged this long = FAULT [s]
+    separation_hold_s: 1.0                  # interaction: a setpoint refused only for the AUBO state's age waits
+                                            # this long for a newer state, then the motion aborts [s]
     settle_timeout_s: 2.0                   # time to reach the goal after the last setpoint [s]
     goal_tolerance_rad: 0.002               # goal reached when every joint is this close [rad]
     cartesian_speed_m_s: 0.25               # tool-tip speed of delta/cartesian_target motions [m/s]

@@ -212,3 +212,61 @@ def test_the_other_driver_dying_mid_motion_stops_an_interaction_motion(guard):
         assert why and "interaction motion stopped" in why and d.running is None and d.last_result == "aborted"
     finally:
         d.release()
+
+
+def _delta_path_near_the_aubo(guard, sep, q_aubo):
+    """A short delta path, allowed in interaction, clear of the AUBO at a new state but refused at an age of
+    at most 0.1 s: (path (10, 3), that age [s])."""
+    rng = np.random.default_rng(11)
+    for _ in range(20000):
+        tip = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.5, 0.7), rng.uniform(-0.95, -0.75)])
+        th, ok = dk.ik(tip + np.array([0, 0, G.tool_length]), G)
+        if not ok or not guard.check_path("delta", th[None], "interaction").ok:
+            continue
+        path = th + np.linspace(0.0, 1.0, 10)[:, None] * np.array([0.01, -0.01, 0.01])
+        if not guard.check_path("delta", path, "interaction").ok:
+            continue
+        g0 = sep.check("delta", path, None, q_aubo, None, 0.0)
+        if g0.ok and not sep.check("delta", path, None, q_aubo, None, 0.1).ok:
+            for age in np.arange(0.01, 0.11, 0.01):
+                if not sep.check("delta", path, None, q_aubo, None, float(age)).ok:
+                    return path, float(age)
+    raise AssertionError("no delta path near the AUBO")
+
+
+@pytest.mark.parametrize("fresh_after_s", [0.1, None])
+def test_a_setpoint_refused_for_the_state_age_holds_then_goes_on_or_aborts(guard, fresh_after_s):
+    """The AUBO's state goes stale mid-motion (a loaded machine): the delta holds at its last setpoint instead of
+    aborting, and goes on to its goal once a newer state clears the path; without one it aborts after
+    separation_hold_s. The held arm stays where its last checked setpoint put it."""
+    sep = SeparationCheck(CELL, guard.base, SAFETY)
+    q_aubo = np.array(READY_Q)
+    path, age = _delta_path_near_the_aubo(guard, sep, q_aubo)
+    d, a = make_pair(guard, theta=path[0], scenario="interaction")
+    d.params.separation_hold_s = 0.6
+    d.start_loop()
+    try:
+        times = list(np.linspace(0.2, 2.0, len(path) - 1))
+        out = d.submit_trajectory(TrajectoryCommand(["theta1", "theta2", "theta3"], path[1:].tolist(), times,
+                                                    time.time(), "hold"))
+        assert out.accepted, out.reason
+        time.sleep(0.3)
+        d.peer.update(q_aubo, time.monotonic() - age - 0.05)     # stale: the next setpoints are refused by age
+        time.sleep(0.1)
+        assert d.running == "hold" and d.motion.held_since is not None, (d.last_result, d.last_reason)
+        q_held = np.array(d._measured_q())
+        if fresh_after_s is None:
+            deadline = time.monotonic() + 3.0
+            while d.running is not None and time.monotonic() < deadline:
+                time.sleep(0.02)
+            assert d.last_result == "aborted" and "comes within" in d.last_reason, d.last_reason
+            assert np.allclose(d._measured_q(), q_held, atol=0.01)
+        else:
+            time.sleep(fresh_after_s)
+            deadline = time.monotonic() + 5.0
+            while d.running is not None and time.monotonic() < deadline:
+                d.peer.update(q_aubo, time.monotonic())          # newer states clear the path again
+                time.sleep(0.02)
+            assert d.last_result == "succeeded", (d.last_result, d.last_reason)
+    finally:
+        d.release()

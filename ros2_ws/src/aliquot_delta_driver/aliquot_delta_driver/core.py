@@ -38,6 +38,7 @@ class CoreParams:
     cartesian_speed_m_s: float = 0.25
     reconnect_backoff_min_s: float = 0.1
     reconnect_backoff_max_s: float = 2.0
+    separation_hold_s: float = 1.0
 
 
 @dataclass
@@ -49,6 +50,7 @@ class ActiveMotion:
     t0: float
     next_index: int = 0
     done_writing_at: float | None = None
+    held_since: float | None = None     # holding for a newer state of the other robot since [s, monotonic]
 
 
 class DriverCore(GuardedCore):
@@ -204,6 +206,20 @@ class DriverCore(GuardedCore):
         self.heartbeat = (self.heartbeat + 1) & 0xFFFF
         return self.heartbeat
 
+    def _hold_for_a_newer_peer_state(self, m: ActiveMotion, setpoint: np.ndarray, now: float) -> bool:
+        """A setpoint refused only for the age of the other robot's state (clear of it as last measured) is
+        held, not aborted: the motion's clock stops and the arm stays at the last setpoint until a newer state
+        clears it, for at most separation_hold_s (a loaded machine delays a state by a few tenths of a second,
+        and the growth is the other's speed times that age). Refused as measured, or held too long: abort."""
+        if self.separation_refusal(setpoint[None, :], self.scenario, fresh=True) is not None:
+            return False
+        if m.held_since is None:
+            m.held_since = now
+        if now - m.held_since > self.params.separation_hold_s:
+            return False
+        m.t0 += 1.0 / self.params.stream_rate_hz     # the profile resumes where it stopped
+        return True
+
     def tick(self) -> None:
         """One control tick: reconnect if due, write the next setpoint or the heartbeat, read, check faults."""
         with self.lock:
@@ -226,12 +242,16 @@ class DriverCore(GuardedCore):
                 if m.next_index <= due and m.next_index < len(m.setpoints):
                     setpoint = m.setpoints[due]
                     why = self.separation_refusal(setpoint[None, :], self.scenario)  # each streamed setpoint
-                    if why:
+                    if why and self._hold_for_a_newer_peer_state(m, setpoint, now):
+                        setpoint = None            # the device keeps the last setpoint, checked when written
+                    elif why:
                         self._finish("aborted", why)
                         self._hw_stop()
                         return
-                    m.next_index = due + 1
-                    self.seq = (self.seq + 1) & 0xFFFF
+                    else:
+                        m.held_since = None
+                        m.next_index = due + 1
+                        self.seq = (self.seq + 1) & 0xFFFF
             # Streaming: a setpoint every tick, the state every read_every-th tick. Idle: the heartbeat and
             # the state read alternate. Either way the state arrives at stream_rate/read_every (>= 50 Hz).
             read = self.ticks % self.params.read_every == 0

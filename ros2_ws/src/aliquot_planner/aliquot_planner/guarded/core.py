@@ -362,9 +362,12 @@ class GuardedCore:
                     return reason
             return None
 
-    def separation_refusal(self, path: np.ndarray, scenario: str, motion: Motion | None = None) -> str | None:
+    def separation_refusal(self, path: np.ndarray, scenario: str, motion: Motion | None = None,
+                           fresh: bool = False) -> str | None:
         """In interaction: why path comes too close to the other robot (README: separation), else None.
-        With the motion: also its link speed, bounded so that the other driver's growth of this robot holds."""
+        With the motion: also its link speed, bounded so that the other driver's growth of this robot holds.
+        fresh: judge the other robot as if its state were new (its age adds no growth): a path refused only
+        for the state's age may wait for a newer one."""
         if scenario != "interaction":
             return None
         if self.separation is None:
@@ -381,7 +384,7 @@ class GuardedCore:
             return f"interaction: separation cannot be checked: {stale}"
         t0 = time.perf_counter()
         peer_q, peer_t = self.peer.sample()
-        age = now - peer_t
+        age = 0.0 if fresh else now - peer_t
         gap = self.separation.check(self.robot, path, self._guard_carrying(), peer_q,
                                     self.peer.carrying if self.peer.robot == "aubo" else None, age)
         self.sep_time_s += time.perf_counter() - t0
