@@ -239,11 +239,25 @@ def test_a_setpoint_refused_for_the_state_age_holds_then_goes_on_or_aborts(guard
     """The AUBO's state goes stale mid-motion (a loaded machine): the delta holds at its last setpoint instead of
     aborting, and goes on to its goal once a newer state clears the path; without one it aborts after
     separation_hold_s. The held arm stays where its last checked setpoint put it."""
+    import threading
+
     sep = SeparationCheck(CELL, guard.base, SAFETY)
     q_aubo = np.array(READY_Q)
     path, age = _delta_path_near_the_aubo(guard, sep, q_aubo)
     d, a = make_pair(guard, theta=path[0], scenario="interaction")
     d.params.separation_hold_s = 0.6
+    feeding = threading.Event()
+    feeding.set()
+    stop = threading.Event()
+
+    def feed():          # the AUBO's joint_states, as its driver publishes them, while `feeding`
+        while not stop.is_set():
+            if feeding.is_set():
+                d.peer.update(q_aubo, time.monotonic())
+            time.sleep(0.005)
+
+    feeder = threading.Thread(target=feed, daemon=True)
+    feeder.start()
     d.start_loop()
     try:
         times = list(np.linspace(0.2, 2.0, len(path) - 1))
@@ -251,8 +265,12 @@ def test_a_setpoint_refused_for_the_state_age_holds_then_goes_on_or_aborts(guard
                                                     time.time(), "hold"))
         assert out.accepted, out.reason
         time.sleep(0.3)
+        feeding.clear()
+        time.sleep(0.01)
         d.peer.update(q_aubo, time.monotonic() - age - 0.05)     # stale: the next setpoints are refused by age
-        time.sleep(0.1)
+        held = time.monotonic() + 2.0
+        while d.motion is not None and d.motion.held_since is None and time.monotonic() < held:
+            time.sleep(0.005)
         assert d.running == "hold" and d.motion.held_since is not None, (d.last_result, d.last_reason)
         q_held = np.array(d._measured_q())
         if fresh_after_s is None:
@@ -263,10 +281,11 @@ def test_a_setpoint_refused_for_the_state_age_holds_then_goes_on_or_aborts(guard
             assert np.allclose(d._measured_q(), q_held, atol=0.01)
         else:
             time.sleep(fresh_after_s)
+            feeding.set()                                          # newer states clear the path again
             deadline = time.monotonic() + 5.0
             while d.running is not None and time.monotonic() < deadline:
-                d.peer.update(q_aubo, time.monotonic())          # newer states clear the path again
                 time.sleep(0.02)
             assert d.last_result == "succeeded", (d.last_result, d.last_reason)
     finally:
+        stop.set()
         d.release()
