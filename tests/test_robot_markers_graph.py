@@ -121,7 +121,9 @@ def test_the_bag_shows_both_robots_moving(tmp_path, zones_dir):
                 assert m.scale.z == pytest.approx(float(np.linalg.norm(ends[1] - ends[0])), abs=1e-6)
     assert exact >= len(both) // 2, (exact, len(both))
     tips = np.array(tips)
-    assert np.linalg.norm(tips[-1] - tips[0]) > 0.01               # the delta's tool moved in the bag
+    # the delta's tool moved in the bag: SLOW_MOVE (+0.08 rad on every drive) lifts it 7.7 mm at the sim's start
+    # pose (its furthest from where it started: a motion may come back)
+    assert np.max(np.linalg.norm(tips - tips[0], axis=1)) > 0.005
     assert len({tuple(np.round(t, 4)) for t in tips}) >= 5          # through poses between, as it moved
     assert not any(math.isnan(x) for t in tips for x in t)
 

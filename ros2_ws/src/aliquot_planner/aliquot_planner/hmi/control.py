@@ -89,14 +89,15 @@ class GuardedLease:
             cli.close()
 
 
-def lease_for(node: Any, holder: str, spin: Any = None) -> ControlLease:
+def lease_for(node: Any, holder: str, spin: Any = None, lease_s: float = 2.0) -> ControlLease:
     """The control client for an rclpy node (the one place the lease helper is chosen); spin(timeout_s) is
-    called while waiting when the caller spins the node itself (None: another thread spins it)."""
+    called while waiting when the caller spins the node itself (None: another thread spins it); lease_s [s]:
+    how long a claim lasts unrenewed (renewed every lease_s / 3)."""
     try:
         from aliquot_planner.guarded.client import ControlClient
     except ImportError:  # drivers without the single point of control
         return NoLeaseService(holder)
-    return GuardedLease(node, ControlClient, spin)
+    return GuardedLease(node, ControlClient, spin, lease_s=lease_s)
 
 
 @contextlib.contextmanager

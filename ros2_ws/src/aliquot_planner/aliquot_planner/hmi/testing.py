@@ -86,7 +86,9 @@ class Probe:
         self.ex.add_node(self.node)
         from aliquot_planner.hmi import control
 
-        self.lease = control.lease_for(self.node, self.node.get_fully_qualified_name())
+        # 8 s: the probe's renewals (every lease_s / 3 on its spin thread) went 2 s without an answer on a
+        # loaded fresh-clone run, and the lapse (rightly) disarmed the delta mid-test
+        self.lease = control.lease_for(self.node, self.node.get_fully_qualified_name(), lease_s=8.0)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin_forever, daemon=True)
         self._thread.start()
