@@ -15,8 +15,8 @@ Prints: runs, cycles completed, faults injected / recovered by enable, contacts 
 events lost (photographs and tip installations seen on the graph but not in the bag) and whether the bag is
 complete (closed by the recorder, readable to its end).
 
-Run: source scripts/env.sh && python bench/soak.py --cycles 20 --faults random
-     python bench/soak.py --minutes 30 --faults random     (the issue's 30-minute figure)
+Run: source scripts/env.sh && python bench/soak.py --cycles 20 --faults random   (at most --minutes 10)
+     python bench/soak.py --cycles 0 --minutes 30 --faults random          (the 30-minute figure)
 """
 from __future__ import annotations
 
@@ -284,7 +284,8 @@ class Soak:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=20, help="stop after this many completed cycles (0: no limit)")
-    ap.add_argument("--minutes", type=float, default=0.0, help="stop after this long [min] (0: no limit)")
+    ap.add_argument("--minutes", type=float, default=10.0,
+                    help="stop after this long [min] even if --cycles are not done (0: no limit)")
     ap.add_argument("--faults", choices=("random", "none"), default="random")
     ap.add_argument("--fault-rate", type=float, default=0.6, help="probability of a fault in a run")
     ap.add_argument("--fault-window-s", type=float, default=12.0, help="a fault comes this soon in a run [s]")
