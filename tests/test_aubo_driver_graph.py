@@ -83,9 +83,16 @@ class Probe:
                 return ok, why
             self.wait(lambda: False, 0.5)
 
-    def scenario(self, sc, carrying=None):
-        self.scenario_pub.publish(payloads.Scenario(stamp_s=time.time(), scenario=sc,
-                                                    aubo_carrying=carrying).to_msg())
+    def scenario(self, sc, carrying=None, timeout=30.0):
+        """Switch to sc, asked again until the driver reports it (True) or timeout: the switch is refused while
+        the driver has no state of the other robot yet (a peer still starting on a loaded machine)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.scenario_pub.publish(payloads.Scenario(stamp_s=time.time(), scenario=sc,
+                                                        aubo_carrying=carrying).to_msg())
+            if self.wait(lambda: self.last() is not None and self.last().scenario == sc, 2.0):
+                return True
+        return False
 
     def enable(self, on=True):
         from std_srvs.srv import SetBool
@@ -186,7 +193,7 @@ def test_driver_over_dds(rcl, zones_dir, tmp_path):
                 assert res.successful if not why else (not res.successful and why in res.reason), (name, res.reason)
             probe.send([Q0 + 0.02])
             assert probe.wait(lambda: any("no scenario" in r.reason for r in probe.rejected))
-            probe.scenario("dosing")
+            assert probe.scenario("dosing"), [r.reason for r in probe.rejected]
             assert probe.wait(lambda: probe.last().scenario == "dosing" and probe.last().state == "IDLE")
             assert probe.wait(lambda: len(probe.js) > 2)
             assert list(probe.js[-1].name) == list(JOINT_NAMES) and probe.js[-1].header.frame_id == "aubo_base"
