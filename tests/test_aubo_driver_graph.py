@@ -115,16 +115,24 @@ class Probe:
         self.traj_pub.publish(msg)
         return payloads.command_id(msg.header.stamp)
 
-    def transition(self, transition_id):
-        """Drive the driver's lifecycle through aubo_driver/change_state (lifecycle_msgs)."""
+    def transition(self, transition_id, tries=5):
+        """Drive the driver's lifecycle through aubo_driver/change_state (lifecycle_msgs). The status says
+        INACTIVE from inside on_configure, a moment before the lifecycle leaves `configuring`: a transition
+        asked in that moment is refused, so it is asked again (at most `tries` times, 0.5 s apart)."""
         from lifecycle_msgs.msg import Transition
         from lifecycle_msgs.srv import ChangeState
         cli = self.node.create_client(ChangeState, "aubo_driver/change_state")
         assert cli.wait_for_service(timeout_sec=15.0)
-        fut = cli.call_async(ChangeState.Request(transition=Transition(id=transition_id)))
-        assert self.wait(fut.done, 15.0)
-        self.node.destroy_client(cli)
-        return fut.result().success
+        try:
+            for _ in range(tries):
+                fut = cli.call_async(ChangeState.Request(transition=Transition(id=transition_id)))
+                assert self.wait(fut.done, 15.0)
+                if fut.result().success:
+                    return True
+                self.wait(lambda: False, 0.5)
+            return False
+        finally:
+            self.node.destroy_client(cli)
 
     def close(self):
         self.ex.shutdown()
