@@ -72,6 +72,21 @@ class ArcsBackend(AuboBackend):
         self._rtt.append(time.perf_counter() - t0)
         return result
 
+    def _call_many(self, calls: list[tuple[str, object]]) -> list:
+        """Several calls back to back, one round trip (ArcsClient.call_many), with _call's error mapping."""
+        t0 = time.perf_counter()
+        self.calls += len(calls)
+        try:
+            results = self.client.call_many(calls)
+        except ConnectionLost as exc:
+            self.errors += 1
+            raise ConnectionLostError(str(exc), method=exc.method) from exc
+        except ArcsError as exc:
+            self.errors += 1
+            raise BackendError(str(exc), code=exc.code, method=exc.method) from exc
+        self._rtt.append(time.perf_counter() - t0)
+        return results
+
     def _rob(self, method: str, params=None):
         return self._call(f"{self.robot}.{method}", params)
 
@@ -130,18 +145,7 @@ class ArcsBackend(AuboBackend):
         # The six getters go out back to back and are matched by id: one round trip per poll.
         names = ("RobotState.getJointPositions", "RobotState.getRobotModeType", "RobotState.getSafetyModeType",
                  "MotionControl.getExecId", "RobotState.isSteady", "RobotState.isCollisionOccurred")
-        t0 = time.perf_counter()
-        self.calls += len(names)
-        try:
-            q, mode, safety, exec_id, steady, collision = self.client.call_many(
-                [(f"{self.robot}.{n}", None) for n in names])
-        except ConnectionLost as exc:
-            self.errors += 1
-            raise ConnectionLostError(str(exc), method=exc.method) from exc
-        except ArcsError as exc:
-            self.errors += 1
-            raise BackendError(str(exc), code=exc.code, method=exc.method) from exc
-        self._rtt.append(time.perf_counter() - t0)
+        q, mode, safety, exec_id, steady, collision = self._call_many([(f"{self.robot}.{n}", None) for n in names])
         arr = _six_floats(q)
         if arr is None:
             raise BackendError(f"getJointPositions: expected 6 finite numbers, got {q!r}")
@@ -178,18 +182,7 @@ class ArcsBackend(AuboBackend):
                           {"a": float(a), "blend_radius": 0.0, "duration": float(duration), "q": qc, "v": float(v)}))
         if not calls:
             return
-        t0 = time.perf_counter()
-        self.calls += len(calls)
-        try:
-            codes = self.client.call_many(calls)
-        except ConnectionLost as exc:
-            self.errors += 1
-            raise ConnectionLostError(str(exc), method=exc.method) from exc
-        except ArcsError as exc:
-            self.errors += 1
-            raise BackendError(str(exc), code=exc.code, method=exc.method) from exc
-        self._rtt.append(time.perf_counter() - t0)
-        for code in codes:
+        for code in self._call_many(calls):
             check_code("moveJoint", code)
 
     def stop(self, acc: float) -> None:
