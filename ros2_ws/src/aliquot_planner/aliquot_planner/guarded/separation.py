@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aliquot_planner.cell.contact import MEETING_PAYLOAD, meeting_corridor, tip_in_meeting
+from aliquot_planner.cell.contact import MEETING_DELTA, MEETING_PAYLOAD, meeting_corridor, tip_in_meeting
 from aliquot_planner.config import CellConfig
 from aliquot_planner.guarded.peer import SafetyParams
 from aliquot_planner.interaction.line import line_from_config
@@ -145,7 +145,7 @@ class SeparationCheck:
         rows = np.nonzero(meet)[0]
         if not len(rows):
             return None
-        d_idx = [i for i, k in enumerate(dk.LINK_KIND) if k in ("tool", "platform")]
+        d_idx = list(MEETING_DELTA)
         a_idx = [a_names.index(n) for n in MEETING_PAYLOAD if n in a_names]
         return rows, d_idx, a_idx
 
