@@ -26,7 +26,8 @@
     joint_signs: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     sim_q0_rad: [-2.3562, 0.6, -0.5, 0.0, 0.0, 0.0]   # sim arm start (paper convention): arm_model.READY_Q
     # --- rates ---
-    state_rate_hz: 20.0            # controller reads, joint_states, fault detection, lease checks [Hz]
+    state_rate_hz: 50.0            # controller reads, joint_states, fault detection, lease checks [Hz];
+                                   # cell.yaml's safety.stop_time_s.aubo counts one poll of 1/50 s
     status_period_s: 0.5           # status republish period (also published on every change) [s]
     diagnostics_period_s: 1.0      # [s]
     # --- motion and validation ---
@@ -45,3 +46,5 @@
     auto_startup: true             # enable powers on and releases the brakes when needed
     completion_grace_s: 0.5        # idle controller this long after sending = motion finished
     max_lease_s: 10.0              # longest control lease a commander may claim [s]
+    separation_hold_s: 1.0         # interaction: a trajectory refused only for the delta state's age is
+                                   # checked again on each newer state this long before it is refused [s]

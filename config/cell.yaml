@@ -73,8 +73,10 @@ aubo:
   # guard, the plan check and the contact monitor, switched by what the Scenario says it carries. Not in the
   # paper; each value is ours, with its reason. One place: the sequencer and the vision read them from here.
   payload:
-    gripper_length_m: 0.10    # flange centre P to the held tube's axis along the flange normal: a 2-finger
-                              # parallel gripper of this size (~60 mm body + fingers reaching the tube's axis)
+    gripper_length_m: 0.15    # flange centre P to the held tube's axis along the flange normal: a 2-finger
+                              # parallel gripper (~60 mm body) with 90 mm fingers. At 0.10 m the dosing head
+                              # (r 35 mm) inside the tube passed 25 mm from the flange, less than the drivers'
+                              # separation check needs (the AUBO grown by its travel before it stops, ~30 mm)
     gripper_radius_m: 0.020   # fingers ~20 mm across + 10 mm clearance (the link-radius rule of the arm)
     tube_length_m: 0.10       # 13 x 100 mm blood-collection tube (Section 2)
     tube_radius_m: 0.0165     # 13 mm tube: 6.5 mm + 10 mm clearance
@@ -164,17 +166,21 @@ layout:
   # (-0.35, +0.45 / -0.40)) the offline plan check finds 10-20 refusals and contacts of 47-75 mm (rod 3a in the
   # AUBO's elbow: the delta at its new tips hangs chain 3's rods over the AUBO's reach toward y = +0.5), in
   # `interaction` and in `dosing` alike. The compact sites below pass it in `interaction` (sequencer.yaml
-  # use_dosing_scenario: false), payload included; each moved from Figure 26 by (mm, in xy): photo point 307,
-  # new tips 332, used tips 244, small tubes 269, new rack 36, spent rack 36 (zones/README.md, "Layout").
+  # use_dosing_scenario: false), payload included, and pass the drivers' separation check (each robot's
+  # motions against the other grown by its travel before it stops, `safety:`) at state ages up to 60 ms: the
+  # photography point at (0.12, 0.25) keeps the AUBO's raised upper arm clear of chain 1's rods during the
+  # meeting, the new tips at (0.30, 0.20) keep chain 3's rods clear of it at the new rack. Each moved from
+  # Figure 26 by (mm, in xy): photo point 277, new tips 335, used tips 244, small tubes 269, new rack 36,
+  # spent rack 36 (zones/README.md, "Layout").
   # Heights: the table surface is z_O = -1.042 m (the refined placement); every site at -0.85 m keeps a 100 mm
   # tube held at the photography point 92 mm above it and the dosing head (r 35 mm, 30 mm descents) >= 27 mm
   # clear of it (exact distance); the rack mouths at -0.87 m are a 100 mm tube in a rack with a 72 mm floor.
-  photo_point_m: [0.067, 0.20, -0.85]       # where the AUBO holds a tube for the camera (tube mouth)
+  photo_point_m: [0.12, 0.25, -0.85]        # where the AUBO holds a tube for the camera (tube mouth)
   interaction_direction: [0.0, -1.0, 0.0]   # unit vector of the red line, toward the spent rack
   interaction_segment_length_m: 0.40        # usable length of the red line from the photography point
   new_rack_m: [-0.37, 0.42, -0.87]          # rack of new tubes (bottom left in Fig. 26); tube mouths
   spent_rack_m: [-0.37, -0.37, -0.87]       # rack of spent tubes (top left); tube mouths
-  new_tips_m: [0.24, 0.13, -0.85]           # tip pick-up: the delta's release point of Section 6.2
+  new_tips_m: [0.30, 0.20, -0.85]           # tip pick-up: the delta's release point of Section 6.2
   used_tips_m: [0.25, -0.04, -0.85]         # tip drop
   small_tubes_m: [0.32, 0.00, -0.85]        # where the delta dispenses aliquots: to +x of the line, so that the
                                             # dosing head leaving the tube moves away from it (toward -y as the
@@ -341,7 +347,8 @@ safety:
   link_speed_m_s: {delta: 0.3, aubo: 0.3}      # the paper's interaction speeds (tip <= 300 mm/s)
   joint_speed_rad_s: {delta: 3.0, aubo: 3.0}   # bound on the drivers' max_joint_speed_rad_s (checked at configure;
                                                # the demo runs the AUBO at 2.5, the i5 controller allows 3.11)
-  stop_time_s: {delta: 0.05, aubo: 0.15}       # from link_speed: delta ~1 rad/s at 40 rad/s^2 (25 ms) + a 20 ms
-                                               # tick; AUBO <= 0.6 rad/s at stop_accel 6 rad/s^2 (0.1 s) + a 50 ms poll
+  stop_time_s: {delta: 0.05, aubo: 0.12}       # from link_speed: delta ~1 rad/s at 40 rad/s^2 (25 ms) + a 20 ms
+                                               # tick; AUBO <= 0.6 rad/s at stop_accel 6 rad/s^2 (0.1 s) + a 20 ms
+                                               # poll (its driver's state_rate_hz 50)
   brake_time_s: {delta: 0.025, aubo: 0.10}     # the braking part of stop_time_s: constant deceleration from the
                                                # speed to rest covers half the distance at full speed

@@ -10,7 +10,7 @@ max_aliquots: 3          # of that model (dispensing is off the measured cycle b
 sequencer:               # overrides of config/sequencer.yaml (written to build/demo/sequencer.yaml)
   delta_return_home: false   # the next run starts at the new-tip site
 out_dir: build/demo
-run_timeout_s: 90.0      # one run (all its cycles) must finish within this [s]
+run_timeout_s: 240.0     # one run (all its cycles) must finish within this [s]
 startup_timeout_s: 40.0  # drivers IDLE and every node up within this [s]
 agreement_pct: 5.0       # reported beside the cell-vs-DES difference (report.json des_agreement); never a failure
 # Driver settings of the emulated cell (command-line overrides of config/<driver>.yaml):

@@ -100,7 +100,7 @@ def test_the_cli_drives_the_running_cell(tmp_path, zones_dir):
             start_sequencer(procs, tmp_path, zones_dir, cell_cfg, "event_timeout_s:=300.0")
             rc, out, text = run_cli("start", "--timeout", "30")
             assert rc == 0 and out["ok"] and "started" in out["message"], text
-            assert _seq_state()[0] == "RUNNING", text
+            assert _seq_state()[0] == "RUNNING", (text, logs())
             rc, out, text = run_cli("pause")
             assert rc == 0 and out["ok"], text
             assert _seq_state()[0] == "PAUSED"

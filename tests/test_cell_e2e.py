@@ -1,8 +1,8 @@
 """The emulated cell end to end (issue 7): every node a separate process on its real protocol (Modbus RTU over a
 pty pair, ARCS JSON-RPC over TCP), two cycles with the intake in motion at a 4 s delta delay.
 
-Checks: zero contacts and faults, every refusal the drivers' separation check's (report.json, which holds the
-scenario shares and the cycle table); both cycles done (expected to fail today: SEPARATION_BLOCKS_THE_CYCLE); zero contacts between the robots
+Checks: both cycles done (their agreement with the discrete-event simulation is reported); zero contacts, refusals
+and faults (report.json, which holds the scenario shares and the cycle table); zero contacts between the robots
 (counted by the contact monitor, read back from the bag); the bag read by rosbags and, independently, by
 mcap + mcap-ros2-support, message for message; `aliquot bag report`'s numbers against the bag's own events;
 the sequencer's cycle marks in the bag against its results; no process left behind.
@@ -46,21 +46,13 @@ def run(tmp_path_factory, zones_dir):
     return rc, out
 
 
-#: Why no cycle completes on cell.yaml's layout today (tests/test_contact_plan.py measures the same offline).
-SEPARATION_BLOCKS_THE_CYCLE = (
-    "issue 15 against this layout: the drivers' separation check in `interaction` (the whole cycle while "
-    "use_dosing_scenario is false) grows the other robot by its link-speed cap x (state age + stopping time), "
-    "12-45 mm, and refuses the AUBO's move into the new rack (upper arm 24 mm from rod 3a) and the meeting (the "
-    "delta's tool and platform 20-30 mm from the AUBO's flange). Strict: it fails once the layout or model is fixed.")
-
-
 def test_the_run_keeps_every_rule_and_ends_every_process(run):
-    """Whatever the cycle reaches: nothing touched, every refusal is the separation check's with its reason,
-    no fault, the scenario shares and the layout reported, every process ended."""
+    """Nothing touched, nothing refused (the drivers' separation check in force for the whole cycle), no
+    fault, the scenario shares and the layout reported, every process ended."""
     _rc, out = run
     rj = json.loads((out / "report.json").read_text())
     assert rj["contacts"] == 0 and rj["faults"] == [] and rj["lost"] == []
-    assert all(r["reason"].startswith("interaction: ") and "comes within" in r["reason"] for r in rj["refusals"])
+    assert rj["refusals"] == [], rj["refusals"]
     assert rj["ok"] == (rj["failures"] == [])
     assert rj["layout_source"] == "cell.yaml" and set(rj["scenario_share"]) == {"home", "dosing", "interaction"}
     assert abs(sum(rj["scenario_share"].values()) - 1.0) < 1e-6
@@ -69,7 +61,6 @@ def test_the_run_keeps_every_rule_and_ends_every_process(run):
     assert not _alive_with(str(out)), "processes of the run are still alive"
 
 
-@pytest.mark.xfail(strict=True, reason=SEPARATION_BLOCKS_THE_CYCLE)
 def test_two_cycles_agree_with_the_des_and_nothing_touched(run):
     rc, out = run
     results = json.loads((out / "results.json").read_text())
@@ -107,24 +98,20 @@ def test_bag_reads_the_same_with_rosbags_and_mcap(run):
     b = list(_mcap_messages(bag))
     assert len(a) == len(b) and len(a) > 1000
     assert Counter(t for t, _, _ in a) == Counter(t for t, _, _ in b)
-    # what the run reaches before the separation check stops it (SEPARATION_BLOCKS_THE_CYCLE): photographs,
-    # tips and plans come later in the cycle
-    for topic in (names.SCENARIO, names.DELTA_STATUS, names.AUBO_STATUS, names.DELTA_JOINT_STATES,
-                  names.AUBO_JOINT_STATES, names.DELTA_TRAJECTORY, names.AUBO_TRAJECTORY, names.CONTACTS,
-                  names.REJECTED):
+    for topic in (names.SCENARIO, names.TIP_INSTALLED, names.TUBE_PHOTOGRAPHED, names.INTERACTION_PLAN,
+                  names.DELTA_STATUS, names.AUBO_STATUS, names.DELTA_JOINT_STATES, names.AUBO_JOINT_STATES,
+                  names.DELTA_TRAJECTORY, names.AUBO_TRAJECTORY, names.CONTACTS):
         assert any(t == names.absolute(topic) for t, _, _ in a), f"{topic} not recorded"
     assert any(t == names.DIAGNOSTICS for t, _, _ in a)
     # the same payloads, in the same order, from both readers
     sa = [m.data for t, _, m in a if t == names.absolute(names.TUBE_PHOTOGRAPHED)]
     sb = [m.data for t, _, m in b if t == names.absolute(names.TUBE_PHOTOGRAPHED)]
-    results = json.loads((out / "results.json").read_text())
-    assert sa == sb and len(sa) == sum("tube_id" in t for r in results for t in r["tubes"].values())
+    assert sa == sb and len(sa) == 2
     # zero contacts, from the bag
     last = json.loads([m.data for t, _, m in a if t == names.absolute(names.CONTACTS)][-1])
     assert last["contacts"] == 0 and last["samples"] > 100
 
 
-@pytest.mark.xfail(strict=True, reason=SEPARATION_BLOCKS_THE_CYCLE)
 def test_report_numbers_match_the_bag(run):
     _, out = run
     bag = out / "bag"

@@ -27,14 +27,17 @@ def demo_setup(zones_dir):
     return cell, ex.load_setup(p, None, zones_dir, float(demo["time_scale"]), cell=cell), demo
 
 
-def simulated(setup, cell, demo, strategy, params=None):
-    """Both robots' joint series as the drivers would publish them, and the scenarios in force (DES times)."""
+def simulated(setup, cell, demo, strategy, params=None, intervals=None):
+    """Both robots' joint series as the drivers would publish them, and the scenarios in force (DES times);
+    each motion's DES interval is appended to `intervals` when given."""
     if params is not None:
         setup = dataclasses.replace(setup, params=params)
     model = setup.model(strategy, 4.0, 2)
     a = demo.get("aubo_driver", {})
     v, acc = float(a.get("max_joint_speed_rad_s", 1.0)), float(a.get("max_joint_accel_rad_s2", 3.0))
     sim = plancheck.des.simulate(model, ex.tube_list(2))
+    if intervals is not None:
+        intervals.extend(iv for iv in sim.intervals if iv.motion is not None)
     seeds = {"delta": None, "aubo": None}
     pts = {"delta": [], "aubo": []}
     for iv in sorted(sim.intervals, key=lambda i: (i.robot, i.t0)):
@@ -93,40 +96,79 @@ def test_leaving_together_keeps_the_separation_on_figure_26(demo_setup):
     assert abs(gaps[True] - gaps[False]) < 0.002, gaps
 
 
-def separation_refusals(cell, series, sc, base, age_s=0.05):
+def separation_refusals(cell, series, sc, base, intervals, age_s=0.06):
     """Every pair the drivers' separation check (guarded.separation, the other robot's state age_s old) refuses
-    along the simulated cycle: {(checking robot, own link, other link): (least clearance beyond the limit [m], t)}."""
+    along the simulated cycle, checked where the drivers check it: the delta each streamed setpoint while it
+    moves; the AUBO each trajectory's whole path when it accepts it, then its measured pose at each poll while
+    it moves. ({(check, own link, other link): (least clearance beyond the limit [m], t)}, [the least clearance
+    found [m], where])."""
     from aliquot_planner.guarded.peer import safety_params
     from aliquot_planner.guarded.separation import SeparationCheck
 
     sep = SeparationCheck(cell, base, safety_params(cell))
-    td, qd = series["delta"]
-    ta, qa = series["aubo"]
     stamps = np.array([c[0] for c in sc.changes])
-    out = {}
-    for i in range(0, len(td), 2):
-        j = min(int(np.searchsorted(ta, td[i])), len(ta) - 1)
-        k = int(np.searchsorted(stamps, td[i], side="right")) - 1
+    out, least = {}, [np.inf, None]
+
+    def check(name, robot, path, t, q_other):
+        k = int(np.searchsorted(stamps, t, side="right")) - 1
         if k < 0 or sc.changes[k][1] != "interaction":
-            continue
+            return
         carrying = None if sc.changes[k][2] in (None, "none") else sc.changes[k][2]
-        for robot, q, oq in (("delta", qd[i], qa[j]), ("aubo", qa[j], qd[i])):
-            g = sep.check(robot, q[None], carrying if robot == "aubo" else None, oq,
-                          carrying if robot == "delta" else None, age_s)
-            key = (robot, g.own_link, g.other_link)
-            if not g.ok and (key not in out or g.clearance_m < out[key][0]):
-                out[key] = (g.clearance_m, float(td[i]))
-    return out
+        g = sep.check(robot, path, carrying if robot == "aubo" else None, q_other,
+                      carrying if robot == "delta" else None, age_s)
+        key = (name, g.own_link, g.other_link)
+        if g.clearance_m < least[0]:
+            least[:] = [g.clearance_m, (key, round(t, 2))]
+        if not g.ok and (key not in out or g.clearance_m < out[key][0]):
+            out[key] = (g.clearance_m, t)
+
+    def other_at(robot, t):
+        to, qo = series["aubo" if robot == "delta" else "delta"]
+        return qo[min(int(np.searchsorted(to, t - age_s)), len(to) - 1)]
+
+    for robot in ("delta", "aubo"):
+        t, q = series[robot]
+        moving = np.r_[np.max(np.abs(np.diff(q, axis=0)), axis=1) > 1e-9, False]
+        for i in np.flatnonzero(moving):
+            check(robot, robot, q[i][None], float(t[i]), other_at(robot, t[i]))
+    ta, qa = series["aubo"]
+    for iv in intervals:
+        a, b = np.searchsorted(ta, iv.t0), np.searchsorted(ta, iv.t1)
+        if iv.robot == "aubo" and b > a + 1:
+            check("aubo accepts " + iv.name, "aubo", qa[a:b], float(iv.t0), other_at("aubo", iv.t0))
+    return out, least
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "issue 15 against this layout: the separation check grows the other robot by its link-speed cap x (state "
-    "age + stopping time), 30-45 mm for the AUBO, while the meeting brings the delta's platform within ~25 mm of "
-    "the AUBO's flange and wrist and the waiting tool within ~40 mm of the arriving tube; the cycle is refused "
-    "(the measured pairs are in the issue's note). Strict: it fails the suite once the layout or the model is fixed."))
-@pytest.mark.parametrize("strategy", ["photo", "motion"])
+@pytest.mark.parametrize("strategy", ["photo", "stop", "photo_motion", "motion"])
 def test_the_cycle_passes_the_drivers_separation_check(demo_setup, strategy):
+    """On cell.yaml's layout every strategy's cycle passes the check the drivers run in `interaction`, with the
+    other robot's state 60 ms old (both drivers publish at 50 Hz: 20 ms, plus a loaded machine's latency; a
+    streamed delta setpoint refused only for an older state is held until a newer one clears it)."""
     cell, setup, demo = demo_setup
-    series, sc, base = simulated(setup, cell, demo, strategy)
-    refused = separation_refusals(cell, series, sc, base)
+    intervals = []
+    series, sc, base = simulated(setup, cell, demo, strategy, intervals=intervals)
+    refused, least = separation_refusals(cell, series, sc, base, intervals)
     assert refused == {}, {k: (round(v[0] * 1e3, 1), round(v[1], 2)) for k, v in refused.items()}
+    assert sum(iv.robot == "aubo" for iv in intervals) > 5 and np.isfinite(least[0])
+    print(f"{strategy}: least clearance beyond the separation {least[0] * 1e3:.1f} mm at {least[1]}")
+
+
+def test_the_check_refuses_the_layout_the_cell_ran_before(demo_setup, zones_dir, tmp_path):
+    """The same check on the sites and gripper the cell ran before (photography point (0.067, 0.20), new tips
+    (0.24, 0.13), a 0.10 m gripper) refuses the meeting: the dosing head inside the tube passed 25 mm from the
+    AUBO's flange. So the check above can fail."""
+    _cell, _setup, demo = demo_setup
+    text = (ROOT / "config" / "cell.yaml").read_text()
+    for new, old in (("gripper_length_m: 0.15", "gripper_length_m: 0.10"),
+                     ("photo_point_m: [0.12, 0.25, -0.85]", "photo_point_m: [0.067, 0.20, -0.85]"),
+                     ("new_tips_m: [0.30, 0.20, -0.85]", "new_tips_m: [0.24, 0.13, -0.85]")):
+        assert new in text, new
+        text = text.replace(new, old)
+    p = tmp_path / "cell.yaml"
+    p.write_text(text)
+    cell = load_cell_config(p)
+    setup = ex.load_setup(p, None, zones_dir, float(demo["time_scale"]), cell=cell)
+    intervals = []
+    series, sc, base = simulated(setup, cell, demo, "photo", intervals=intervals)
+    refused, _ = separation_refusals(cell, series, sc, base, intervals)
+    assert ("delta", "tool", "flange") in refused, sorted(refused)

@@ -245,7 +245,7 @@ def test_a_setpoint_refused_for_the_state_age_holds_then_goes_on_or_aborts(guard
     q_aubo = np.array(READY_Q)
     path, age = _delta_path_near_the_aubo(guard, sep, q_aubo)
     d, a = make_pair(guard, theta=path[0], scenario="interaction")
-    d.params.separation_hold_s = 0.6
+    d.separation_hold_s = 0.6
     feeding = threading.Event()
     feeding.set()
     stop = threading.Event()
@@ -288,4 +288,50 @@ def test_a_setpoint_refused_for_the_state_age_holds_then_goes_on_or_aborts(guard
             assert d.last_result == "succeeded", (d.last_result, d.last_reason)
     finally:
         stop.set()
+        d.release()
+
+
+def _aubo_path_near_the_delta(guard, sep):
+    """A short AUBO path from its ready pose and a delta pose, both allowed in interaction, the path clear of
+    the delta at a new state but refused at 0.3 s: (path (10, 6), drive angles (3,))."""
+    path = np.array(READY_Q) + np.linspace(0.0, 1.0, 10)[:, None] * np.array([0.03, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert guard.check_path("aubo", path, "interaction").ok
+    rng = np.random.default_rng(5)
+    for _ in range(20000):
+        tip = np.array([rng.uniform(-0.4, 0.3), rng.uniform(-0.5, 0.5), rng.uniform(-0.95, -0.6)])
+        th, ok = dk.ik(tip + np.array([0, 0, G.tool_length]), G)
+        if not ok or not guard.check_path("delta", th[None], "interaction").ok:
+            continue
+        if sep.check("aubo", path, None, th, None, 0.0).ok and not sep.check("aubo", path, None, th, None, 0.3).ok:
+            return path, th
+    raise AssertionError("no delta pose near the AUBO's path")
+
+
+@pytest.mark.parametrize("fresh_after_s", [0.15, None])
+def test_a_trajectory_refused_for_the_state_age_is_checked_again_on_newer_states(guard, fresh_after_s):
+    """The delta's state is 0.35 s old when the AUBO is sent a path clear of the delta as last measured: the
+    AUBO checks it again on each newer state and takes it once one clears it; without one it refuses it
+    after separation_hold_s, naming the pair."""
+    import threading
+
+    sep = SeparationCheck(CELL, guard.base, SAFETY)
+    path, theta = _aubo_path_near_the_delta(guard, sep)
+    d, a = make_pair(guard, q_aubo=path[0], theta=theta, scenario="interaction")
+    a.separation_hold_s = 0.6
+    try:
+        a.peer.update(theta, time.monotonic() - 0.35)            # a loaded machine: the state is late
+        if fresh_after_s is not None:
+            threading.Timer(fresh_after_s, lambda: a.peer.update(theta, time.monotonic())).start()
+        t0 = time.monotonic()
+        out = a.submit_trajectory(TrajectoryCommand(list(AUBO_JOINTS), path[1:].tolist(),
+                                                    list(np.linspace(0.5, 2.0, len(path) - 1)), time.time(), "late"))
+        waited = time.monotonic() - t0
+        if fresh_after_s is None:
+            assert not out.accepted and "comes within" in out.reason and "s old" in out.reason, out.reason
+            assert waited >= 0.55
+        else:
+            assert out.accepted, out.reason
+            assert waited >= fresh_after_s - 0.01 and a.counts["separation_rechecks"] == 1
+    finally:
+        a.stop("test over")
         d.release()

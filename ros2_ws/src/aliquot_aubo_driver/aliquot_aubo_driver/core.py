@@ -47,6 +47,7 @@ class CoreParams:
     startup_timeout_s: float = 10.0
     auto_startup: bool = True
     completion_grace_s: float = 0.5
+    separation_hold_s: float = 1.0
 
 
 class DriverCore(GuardedCore):
@@ -67,6 +68,7 @@ class DriverCore(GuardedCore):
         super().__init__(backend, guard, self.validation_limits(), clock=clock, guard_error=guard_error,
                          safety=safety, separation=separation)
         self.lifecycle_active = True      # the node deactivates it; a bare core (tests, benches) is active
+        self.separation_hold_s = self.p.separation_hold_s
         self._active_path: np.ndarray | None = None
         self._active_sent_at = 0.0
         self._seen_busy = False

@@ -36,7 +36,7 @@ PARAMS = {
     "joint_offsets_rad": ([0.0] * 6, "q_ctrl = sign * q_paper + offset, per joint [rad]"),
     "joint_signs": ([1.0] * 6, "q_ctrl = sign * q_paper + offset, per joint (+-1)"),
     "sim_q0_rad": (list(READY_Q), "sim arm start (paper convention) [rad]"),
-    "state_rate_hz": (20.0, "controller reads, joint_states, fault detection [Hz]"),
+    "state_rate_hz": (50.0, "controller reads, joint_states, fault detection [Hz]"),
     "max_joint_accel_rad_s2": (3.0, "a of moveJoint [rad/s^2]"),
     "stop_accel_rad_s2": (6.0, "stopJoint deceleration [rad/s^2]"),
     "max_stamp_age_s": (2.0, "commands with an older header.stamp are stale [s]"),

@@ -66,6 +66,7 @@ class DriverCore(GuardedCore):
                          separation=separation)
         self.cell = cell
         self.params = params
+        self.separation_hold_s = params.separation_hold_s
         self.motion: ActiveMotion | None = None
         self.device: DeviceState | None = None
         self.seq = 0
@@ -215,7 +216,7 @@ class DriverCore(GuardedCore):
             return False
         if m.held_since is None:
             m.held_since = now
-        if now - m.held_since > self.params.separation_hold_s:
+        if now - m.held_since > self.separation_hold_s:
             return False
         m.t0 += 1.0 / self.params.stream_rate_hz     # the profile resumes where it stopped
         return True

@@ -32,8 +32,6 @@ PARAMS = {
     "max_points": (20000, "largest trajectory"),
     "goal_tolerance_rad": (0.002, "goal reached when every joint is this close [rad]"),
     "heartbeat_timeout_s": (0.5, "device heartbeat unchanged this long = FAULT [s]"),
-    "separation_hold_s": (1.0, "in interaction, hold a setpoint refused only for the other robot's state age "
-                               "this long for a newer state, then abort [s]"),
     "settle_timeout_s": (2.0, "time to reach the goal after the last setpoint [s]"),
     "cartesian_speed_m_s": (0.25, "tool-tip speed of delta/cartesian_target motions [m/s]"),
     "reconnect_backoff_min_s": (0.1, "first reconnect delay after a lost link [s]"),

@@ -73,6 +73,9 @@ class GuardedCore:
         self.last_result = "none"
         self.last_reason = ""
         self._generation = 0                  # bumped by every enable, disarm, stop and fault (see _submit)
+        #: In interaction, how long a motion refused only for the other robot's state age waits for a newer
+        #: state to clear it [s] (the drivers' separation_hold_s; 0: refuse at once)
+        self.separation_hold_s = 1.0
         self.events: deque[str] = deque(maxlen=200)  # refusals and faults, for the node to log (drained by it)
         self.counts = {"accepted": 0, "refused": 0, "succeeded": 0, "aborted": 0, "stopped": 0, "faults": 0,
                        "guard_checks": 0}
@@ -394,6 +397,25 @@ class GuardedCore:
                 f"of the {self.peer.robot}'s {gap.other_link} at sample {gap.sample} (grown by its travel before "
                 f"it stops, its state {age:.3f} s old; min_separation_m {self.safety.min_separation_m})")
 
+    def _recheck_on_newer_peer_states(self, path: np.ndarray, scenario: str, motion, why: str) -> str | None:
+        """A path refused only for the age of the other robot's state (clear of it as last measured): checked
+        again on each newer state for at most separation_hold_s (a loaded machine delays a state by tenths of a
+        second, and the growth is the other's speed times that age). None once one clears it, else the last
+        refusal. Runs outside the lock, in the command's callback; the states arrive in a group of their own."""
+        deadline = time.monotonic() + self.separation_hold_s
+        _, seen = self.peer.sample()
+        while time.monotonic() < deadline:
+            time.sleep(0.002)
+            _, t = self.peer.sample()
+            if t == seen:
+                continue
+            seen = t
+            why = self.separation_refusal(path, scenario, motion)
+            if why is None:
+                self.counts["separation_rechecks"] = self.counts.get("separation_rechecks", 0) + 1
+                return None
+        return why
+
     def protective_stop(self, source: str, reason: str, separation_m: float | None = None) -> str:
         """A protective stop (the contact monitor's interlock): stop, latch FAULT until an explicit enable."""
         with self.lock:
@@ -468,6 +490,8 @@ class GuardedCore:
             path, exe = self._plan(motion)
             res = self._guard_check(path, scenario, carrying)
             sep = self.separation_refusal(path, scenario, motion) if res.ok else None
+            if sep and self.separation_refusal(path, scenario, motion, fresh=True) is None:
+                sep = self._recheck_on_newer_peer_states(path, scenario, motion, sep)
         except (CommandRejected, ValueError) as exc:
             with self.lock:
                 return self._refuse(cid, str(exc))

@@ -57,6 +57,8 @@ COMMON_PARAMS = {
     "max_duration_s": (120.0, "longest trajectory [s]"),
     "goal_tolerance_rad": (0.01, "goal reached when every joint is this close [rad]"),
     "max_lease_s": (10.0, "longest control lease a commander may ask for [s]"),
+    "separation_hold_s": (1.0, "in interaction, a motion (the delta: a streamed setpoint) refused only for the "
+                               "other robot's state age waits this long for a newer state to clear it [s]"),
 }
 #: How long enable waits for the graph to name a client it already counts (DDS discovery runs ahead of the
 #: node names) before refusing it as another commander [s].

@@ -30,7 +30,7 @@ class SafetyParams:
     scenario_confirm_timeout_s: float = 4.0
     meeting_corridor_radius_m: float = 0.04
     link_speed_m_s: tuple[tuple[str, float], ...] = (("delta", 0.3), ("aubo", 0.3))
-    stop_time_s: tuple[tuple[str, float], ...] = (("delta", 0.05), ("aubo", 0.15))
+    stop_time_s: tuple[tuple[str, float], ...] = (("delta", 0.05), ("aubo", 0.12))
     brake_time_s: tuple[tuple[str, float], ...] = (("delta", 0.025), ("aubo", 0.10))
     joint_speed_rad_s: tuple[tuple[str, float], ...] = (("delta", 3.0), ("aubo", 3.0))
 

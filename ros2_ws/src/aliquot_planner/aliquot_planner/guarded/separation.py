@@ -142,6 +142,11 @@ class SeparationCheck:
         # min_separation_m apart after the growth, so entering it never passes through a refusal
         corridor = meeting_corridor(self.cell, self.safety.min_separation_m) + grow_m
         meet = tip_in_meeting(tips, mouth, u, corridor, pg.tube_length_m, pg.tube_bore_radius_m)[0] & tube_in
+        if robot != "delta" and len(meet) and meet[0]:
+            # an AUBO path that starts in the meeting carries it along the line (Section 6: the tube moves with
+            # the tip inside, the delta following; the contact monitor watches the tip against the bore wall),
+            # for as long as the tube stays in the corridor; the other robot's measured tip stays behind
+            meet = meet | np.logical_and.accumulate(tube_in)
         rows = np.nonzero(meet)[0]
         if not len(rows):
             return None
