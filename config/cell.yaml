@@ -73,8 +73,8 @@ aubo:
   # guard, the plan check and the contact monitor, switched by what the Scenario says it carries. Not in the
   # paper; each value is ours, with its reason. One place: the sequencer and the vision read them from here.
   payload:
-    gripper_length_m: 0.15    # flange centre P to the held tube's axis along the flange normal: a 2-finger
-                              # parallel gripper (~60 mm body) with 90 mm fingers. At 0.10 m the dosing head
+    gripper_length_m: 0.16    # flange centre P to the held tube's axis along the flange normal: a 2-finger
+                              # parallel gripper (~60 mm body) with 100 mm fingers. At 0.10 m the dosing head
                               # (r 35 mm) inside the tube passed 25 mm from the flange, less than the drivers'
                               # separation check needs (the AUBO grown by its travel before it stops, ~30 mm)
     gripper_radius_m: 0.020   # fingers ~20 mm across + 10 mm clearance (the link-radius rule of the arm)
@@ -170,7 +170,7 @@ layout:
   # motions against the other grown by its travel before it stops, `safety:`) at state ages up to 60 ms: the
   # photography point at (0.12, 0.25) keeps the AUBO's raised upper arm clear of chain 1's rods during the
   # meeting, the new tips at (0.30, 0.20) keep chain 3's rods clear of it at the new rack. Each moved from
-  # Figure 26 by (mm, in xy): photo point 277, new tips 335, used tips 244, small tubes 269, new rack 36,
+  # Figure 26 by (mm, in xy): photo point 277, new tips 335, used tips 219, small tubes 269, new rack 36,
   # spent rack 36 (zones/README.md, "Layout").
   # Heights: the table surface is z_O = -1.042 m (the refined placement); every site at -0.85 m keeps a 100 mm
   # tube held at the photography point 92 mm above it and the dosing head (r 35 mm, 30 mm descents) >= 27 mm
@@ -181,13 +181,16 @@ layout:
   new_rack_m: [-0.37, 0.42, -0.87]          # rack of new tubes (bottom left in Fig. 26); tube mouths
   spent_rack_m: [-0.37, -0.37, -0.87]       # rack of spent tubes (top left); tube mouths
   new_tips_m: [0.30, 0.20, -0.85]           # tip pick-up: the delta's release point of Section 6.2
-  used_tips_m: [0.25, -0.04, -0.85]         # tip drop
+  used_tips_m: [0.36, -0.10, -0.85]         # tip drop: outside the AUBO's arc from the line to the spent
+                                            # rack (at (0.25, -0.04) its tube passed 9 mm from the tool)
   small_tubes_m: [0.32, 0.00, -0.85]        # where the delta dispenses aliquots: to +x of the line, so that the
                                             # dosing head leaving the tube moves away from it (toward -y as the
                                             # AUBO's tube, at (0.21, -0.10) it came 14 mm into the tube's rim)
-  # tip height before the descent into the held tube and after the withdrawal: 90 mm above the mouth, so the
-  # dosing head's capsule (r 35 mm) clears the tube's (r 16.5 mm) as the tube moves off (at 50 mm: -1.5 mm)
-  delta_approach_z_m: -0.76
+  # tip height before the descent into the held tube and after the withdrawal: 80 mm above the mouth, so the
+  # dosing head's capsule (r 35 mm) clears the tube's (r 16.5 mm) as the tube moves off (at 50 mm: -1.5 mm);
+  # at -0.76 m the tip is at the top of the delta's reach around the photography point, and the line of
+  # interaction would be usable for 75 mm of its 400 mm only
+  delta_approach_z_m: -0.77
 
 figure26:
   # The paper's own sites (Figure 26 and Section 6.2), kept as data: the Section 6.2 worked case (release point

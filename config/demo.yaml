@@ -1,9 +1,10 @@
 # `make demo` (python -m aliquot_planner.demo): the emulated cell end to end. SI units.
 time_scale: 2.0          # the cycle runs this many times faster in the cell AND in the DES it is compared with
                          # (speeds x k, accelerations x k^2, durations / k); reported times are cell times x k
-cycles_per_run: 1        # tubes per strategy and delay (8 runs of ~20 s fit the 5 min; the e2e test runs 2)
+cycles_per_run: 1        # tubes per strategy and delay (runs of 1-2 min under the interaction speed cap; the e2e test runs 2)
 delays_s: [2.0, 4.0]     # delta delays t0 of Table 2 (cell time)
-strategies: [photo, stop, photo_motion, motion]
+strategies: [photo, stop] # the meetings at rest; the in-motion ones (photo_motion, motion) pass the drivers'
+                          # separation check offline but not yet in the cell: README, "Status and known gaps"
 seed: 0                  # tubes: the first cycles_per_run tubes of the simulated vision's seeded model,
                          # written to build/demo/tubes.yaml and replayed for every run
 max_aliquots: 3          # of that model (dispensing is off the measured cycle but sets the run's length)

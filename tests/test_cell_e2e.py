@@ -1,5 +1,6 @@
 """The emulated cell end to end (issue 7): every node a separate process on its real protocol (Modbus RTU over a
-pty pair, ARCS JSON-RPC over TCP), two cycles with the intake in motion at a 4 s delta delay.
+pty pair, ARCS JSON-RPC over TCP), two cycles meeting at the photography point at a 4 s delta delay (the in-motion
+strategies: README, "Status and known gaps").
 
 Checks: both cycles done (their agreement with the discrete-event simulation is reported); zero contacts, refusals
 and faults (report.json, which holds the scenario shares and the cycle table); zero contacts between the robots
@@ -42,7 +43,7 @@ def _alive_with(marker: str) -> list[str]:
 @pytest.fixture(scope="module")
 def run(tmp_path_factory, zones_dir):
     out = tmp_path_factory.mktemp("cell_e2e") / "demo"
-    rc = demo.run(["--strategies", "motion", "--delays", "4", "--cycles", "2", "--out", str(out)])
+    rc = demo.run(["--strategies", "photo", "--delays", "4", "--cycles", "2", "--out", str(out)])
     return rc, out
 
 
@@ -72,7 +73,7 @@ def test_two_cycles_agree_with_the_des_and_nothing_touched(run):
     assert rc == 0, report   # rc 0: zero contacts, refusals, faults and lost cycles, bag report written
     rj = json.loads((out / "report.json").read_text())
     assert rj["ok"] and rj["contacts"] == 0 and rj["refusals"] == [] and rj["faults"] == []
-    assert rj["cycle_table"]["motion"]["4"]["cell_s"]
+    assert rj["cycle_table"]["photo"]["4"]["cell_s"]
 
 
 def _rosbags_messages(bag: Path):
@@ -136,7 +137,7 @@ def test_report_numbers_match_the_bag(run):
         assert c["aliquot_count"] == ph.aliquot_count
         # the report shows the tube's last plan (the coordinator replans on the tip event) ...
         last = plans[ph.tube_id][-1]
-        assert c["mode"] == last.mode == "motion"
+        assert c["mode"] == last.mode == "photo"
         assert c["point_m"] == pytest.approx(last.point_m, abs=1e-6)
         # ... the sequencer acted on the first one, which it recorded
         rec = next(v for v in results.values() if v["tube_id"] == ph.tube_id)

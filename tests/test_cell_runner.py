@@ -38,10 +38,13 @@ class RecorderPort:
     def joints(self, robot):
         return self.q[robot].copy()
 
-    def execute(self, robot, t, q, name, duration):
+    def execute(self, robot, t, q, name, duration, start_at=None):
         with self.lock:
             self.calls.append(("execute", robot, name, len(t)))
         assert np.all(np.diff(t) > 0) and np.all(np.isfinite(q))
+        if start_at is not None:                     # the driver starts it at its stamp
+            assert start_at >= self.now(), (name, start_at, self.now())
+            self.waiter.sleep(start_at - self.now())
         self.waiter.sleep(float(t[-1]))
         self.q[robot] = np.asarray(q[-1], dtype=float)
 

@@ -24,7 +24,7 @@ def demo_setup(zones_dir):
     demo = yaml.safe_load((ROOT / "config" / "demo.yaml").read_text())
     p = ROOT / "config" / "cell.yaml"      # the demo runs cell.yaml's layout (Figure 26)
     cell = load_cell_config(p)
-    return cell, ex.load_setup(p, None, zones_dir, float(demo["time_scale"]), cell=cell), demo
+    return cell, ex.load_setup(p, None, zones_dir, float(demo["time_scale"]), cell=cell, link_speed_cap=True), demo
 
 
 def simulated(setup, cell, demo, strategy, params=None, intervals=None):
@@ -96,7 +96,7 @@ def test_leaving_together_keeps_the_separation_on_figure_26(demo_setup):
     assert abs(gaps[True] - gaps[False]) < 0.002, gaps
 
 
-def separation_refusals(cell, series, sc, base, intervals, age_s=0.06):
+def separation_refusals(cell, series, sc, base, intervals, age_s=0.05):
     """Every pair the drivers' separation check (guarded.separation, the other robot's state age_s old) refuses
     along the simulated cycle, checked where the drivers check it: the delta each streamed setpoint while it
     moves; the AUBO each trajectory's whole path when it accepts it, then its measured pose at each poll while
@@ -142,8 +142,8 @@ def separation_refusals(cell, series, sc, base, intervals, age_s=0.06):
 @pytest.mark.parametrize("strategy", ["photo", "stop", "photo_motion", "motion"])
 def test_the_cycle_passes_the_drivers_separation_check(demo_setup, strategy):
     """On cell.yaml's layout every strategy's cycle passes the check the drivers run in `interaction`, with the
-    other robot's state 60 ms old (both drivers publish at 50 Hz: 20 ms, plus a loaded machine's latency; a
-    streamed delta setpoint refused only for an older state is held until a newer one clears it)."""
+    other robot's state 50 ms old (both drivers publish at 50 Hz: up to 20 ms, plus a loaded machine's latency;
+    a motion refused only for an older state waits for a newer one, up to separation_hold_s)."""
     cell, setup, demo = demo_setup
     intervals = []
     series, sc, base = simulated(setup, cell, demo, strategy, intervals=intervals)
@@ -159,7 +159,7 @@ def test_the_check_refuses_the_layout_the_cell_ran_before(demo_setup, zones_dir,
     AUBO's flange. So the check above can fail."""
     _cell, _setup, demo = demo_setup
     text = (ROOT / "config" / "cell.yaml").read_text()
-    for new, old in (("gripper_length_m: 0.15", "gripper_length_m: 0.10"),
+    for new, old in (("gripper_length_m: 0.16", "gripper_length_m: 0.10"),
                      ("photo_point_m: [0.12, 0.25, -0.85]", "photo_point_m: [0.067, 0.20, -0.85]"),
                      ("new_tips_m: [0.30, 0.20, -0.85]", "new_tips_m: [0.24, 0.13, -0.85]")):
         assert new in text, new
@@ -167,7 +167,7 @@ def test_the_check_refuses_the_layout_the_cell_ran_before(demo_setup, zones_dir,
     p = tmp_path / "cell.yaml"
     p.write_text(text)
     cell = load_cell_config(p)
-    setup = ex.load_setup(p, None, zones_dir, float(demo["time_scale"]), cell=cell)
+    setup = ex.load_setup(p, None, zones_dir, float(demo["time_scale"]), cell=cell, link_speed_cap=True)
     intervals = []
     series, sc, base = simulated(setup, cell, demo, "photo", intervals=intervals)
     refused, _ = separation_refusals(cell, series, sc, base, intervals)

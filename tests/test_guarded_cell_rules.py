@@ -147,6 +147,38 @@ def test_in_interaction_a_motion_into_the_other_robot_is_refused(guard):
         d.release()
 
 
+def test_a_delta_path_into_the_other_robot_stops_before_the_first_refused_setpoint(guard):
+    """The delta checks a path's start when it takes it and every streamed setpoint before it writes it (its
+    later samples meet the AUBO where that one will be, not where it is): a path from a clear pose into the
+    AUBO is taken, held at the last clear setpoint, and aborted after separation_hold_s; the arm never stands
+    where the check refuses."""
+    sep = SeparationCheck(CELL, guard.base, SAFETY)
+    q_aubo = np.array(READY_Q)
+    th, _gap = _delta_close_to_aubo(guard, sep, q_aubo)
+    start = HOME_THETA
+    assert sep.check("delta", start[None], None, q_aubo, None, 0.05).ok
+    path = start + np.linspace(0.0, 1.0, 41)[1:, None] * (th - start)
+    assert guard.check_path("delta", np.vstack([start, path]), "interaction").ok
+    d, a = make_pair(guard, theta=start, scenario="interaction")
+    d.separation_hold_s = 0.3
+    exchange(d, a)
+    d.start_loop()
+    try:
+        out = d.submit_trajectory(TrajectoryCommand(["theta1", "theta2", "theta3"], path.tolist(),
+                                                    list(np.linspace(0.3, 3.0, len(path))), time.time(), "into"))
+        assert out.accepted, out.reason
+        deadline = time.monotonic() + 10.0
+        while d.running is not None and time.monotonic() < deadline:
+            d.on_peer_joints(q_aubo)                       # the AUBO's state keeps coming, fresh
+            time.sleep(0.01)
+        assert d.last_result == "aborted" and "comes within" in d.last_reason, (d.last_result, d.last_reason)
+        q_end = np.asarray(d._measured_q())
+        assert sep.check("delta", q_end[None], None, q_aubo, None, 0.0).ok
+        assert np.max(np.abs(q_end - start)) > 0.01            # it went part of the way
+    finally:
+        d.release()
+
+
 def test_the_meeting_in_the_corridor_is_exempt_and_only_it(guard, zones_dir):
     """The meeting is the contact monitor's (the tip over the mouth or in the bore, cell.contact.tip_in_meeting)
     with the tube on the line: the tool and platform against the tube and gripper are exempt there; the tip
@@ -334,4 +366,31 @@ def test_a_trajectory_refused_for_the_state_age_is_checked_again_on_newer_states
             assert waited >= fresh_after_s - 0.01 and a.counts["separation_rechecks"] == 1
     finally:
         a.stop("test over")
+        d.release()
+
+
+def test_a_delta_trajectory_stamped_ahead_starts_at_its_stamp(guard):
+    """header.stamp ahead of now (within max_stamp_future_s) is the start time (ROS's JointTrajectory
+    convention): the delta holds its pose until then and keeps the trajectory's timing from it (the meeting in
+    motion is timed from the stamp)."""
+    d, a = make_pair(guard, scenario="home")
+    d.start_loop()
+    try:
+        th0 = np.array(d._measured_q())
+        path = th0 + np.linspace(0.0, 1.0, 6)[1:, None] * np.array([0.02, 0.0, 0.0])
+        lead = 0.4
+        t_send = time.monotonic()
+        out = d.submit_trajectory(TrajectoryCommand(["theta1", "theta2", "theta3"], path.tolist(),
+                                                    list(np.linspace(0.1, 0.5, len(path))), d.clock.now() + lead,
+                                                    "ahead"))
+        assert out.accepted, out.reason
+        while time.monotonic() < t_send + lead - 0.1:
+            assert np.max(np.abs(np.array(d._measured_q()) - th0)) < 1e-3, "moved before its stamp"
+            time.sleep(0.01)
+        deadline = time.monotonic() + 5.0
+        while d.running is not None and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert d.last_result == "succeeded", d.last_reason
+        assert time.monotonic() - t_send >= lead + 0.5 - 0.02
+    finally:
         d.release()

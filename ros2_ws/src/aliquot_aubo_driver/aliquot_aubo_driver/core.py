@@ -161,8 +161,9 @@ class DriverCore(GuardedCore):
             return str(exc)
         return None
 
-    def _start(self, cid, motion, exe) -> str | None:
-        """Each point after the measured start is one queued moveJoint lasting at least its interval."""
+    def _start(self, cid, motion, exe, start_mono=None) -> str | None:
+        """Each point after the measured start is one queued moveJoint lasting at least its interval (queued
+        at once: the controller's queue has no start time, so start_mono is not honoured)."""
         q, dts = motion.knots[1:], np.diff(motion.times_s)
         self._active_path = q.copy()
         self._active_sent_at, self._seen_busy = time.monotonic(), False

@@ -58,6 +58,7 @@ class DriverCore(GuardedCore):
 
     robot = "delta"
     joint_names = JOINT_NAMES
+    separation_whole_path = False     # every streamed setpoint is checked before it is written (tick)
 
     def __init__(self, backend: DeltaBackend, cell: CellConfig, limits: Limits, params: CoreParams,
                  guard=None, clock: SteadyWallClock | None = None, guard_error: str | None = None, safety=None,
@@ -162,8 +163,10 @@ class DriverCore(GuardedCore):
         sp = sample(motion.times_s, motion.knots, self.params.stream_rate_hz)
         return np.vstack([motion.knots[:1], sp]), sp
 
-    def _start(self, cid, motion, sp) -> str | None:
-        self.motion = ActiveMotion(cid, sp, time.monotonic())
+    def _start(self, cid, motion, sp, start_mono=None) -> str | None:
+        # streamed from start_mono when that is ahead (the stamp's start time): the arm holds its pose until then
+        now = time.monotonic()
+        self.motion = ActiveMotion(cid, sp, now if start_mono is None else max(now, float(start_mono)))
         self.tracking.start(cid)
         return None
 

@@ -367,7 +367,7 @@ def run(argv: list[str] | None = None) -> int:
     scaled.write_text(yaml.safe_dump(ex.scaled_cell_raw(cell.raw, k, profile), sort_keys=False))
     tubes = write_tubes(out / "tubes.yaml", n, int(cfg.get("seed", 0)), cfg.get("max_aliquots"))
     seq_params = write_sequencer_params(out / "sequencer.yaml", cfg.get("sequencer") or {})
-    setup = ex.load_setup(cell_path, seq_params, zones, k, cell=cell, profile=profile)
+    setup = ex.load_setup(cell_path, seq_params, zones, k, cell=cell, profile=profile, link_speed_cap=True)
     tinfo = des.tubes_from_vision(tubes)
     des_table = ex.run_table(setup, tinfo, tuple(delays), tuple(strategies))
 

@@ -176,9 +176,11 @@ def test_motion_latency_adds_per_moving_motion_on_the_path():
 def test_time_scale_is_exact():
     k = 2.5
     fast = ex.load_setup(cell=CELL, zones_dir=None, time_scale=k)
-    fast = dataclasses.replace(fast, params=dataclasses.replace(fast.params, motion_latency_s=0.0))
+    # the cell's latencies are real seconds, the same at any scale: off here
+    fast = dataclasses.replace(fast, params=dataclasses.replace(fast.params, motion_latency_s=0.0, command_lead_s=0.0))
+    slow = dataclasses.replace(SETUP, params=dataclasses.replace(SETUP.params, command_lead_s=0.0))
     for s in cy.STRATEGIES:
-        slow_c = run(s, 4.0, 2).cycle_times()
+        slow_c = run(s, 4.0, 2, setup=slow).cycle_times()
         fast_c = des.simulate(fast.model(s, 4.0, 2), TUBES[:2]).cycle_times()
         assert np.allclose(np.array(fast_c) * k, slow_c, rtol=1e-9), s
 

@@ -65,6 +65,8 @@ class Move:
 
     motion: mo.Motion
     tube: int | None = None
+    start_at: float | None = None   # [s, the runner's clock] start exactly then (the meeting in motion's
+                                    # intercept is timed from it): the command is sent ahead, stamped with it
 
 
 @dataclass
@@ -544,14 +546,18 @@ def delta_script(m: CycleModel):
         if in_motion and not (plan.mode == "photo" or m.strategy == "photo_motion"):
             # meeting in motion: fly to the intercept and follow the tube, one trajectory (the tube's law is known)
             _, (t_tube0, line) = yield Wait(("line", k))
-            now = yield Now()
-            _, target = intercept(line, t_tube0, cur, now, m.timing.v_free, z_app, a=m.params.delta_fast_accel_mps2)
+            # the intercept is timed from a start command_lead_s ahead, at which the driver starts the motion
+            # (its header.stamp): planning, sending and the driver's checks take tenths of a second, and at
+            # the tube's speed a late start leaves the tip behind the mouth
+            start = (yield Now()) + m.params.command_lead_s
+            _, target = intercept(line, t_tube0, cur, start, m.timing.v_free, z_app,
+                                  a=m.params.delta_fast_accel_mps2)
             fly = m.delta_fly("to_meeting_point", cur, target)
             sched = m.intake(info.levels_m, z_app)
-            track = mo.track_motion("intake_in_motion", line, now + fly.duration - t_tube0, (0.0, 0.0), sched,
+            track = mo.track_motion("intake_in_motion", line, start + fly.duration - t_tube0, (0.0, 0.0), sched,
                                     z_app, -1.0)
             last = mo.chain("meet_and_intake_in_motion", fly, track)
-            yield Move(last, k)
+            yield Move(last, k, start_at=start)
         else:
             target = plan.point.copy() if plan.mode == "stop" else lay.photo_point.copy()
             target[2] = z_app

@@ -100,7 +100,9 @@ class DesRunner(Runner):
 
     def move(self, robot, act):
         t, d = self.t, act.motion.duration
-        if d > 0 and not _still(act.motion):
+        if act.start_at is not None:        # sent ahead, started at its stamp: no latency at the start
+            t = max(t, float(act.start_at))
+        elif d > 0 and not _still(act.motion):
             d += self.model.params.motion_latency_s
         self.res.intervals.append(Interval(robot, act.motion.name, act.tube, t, t + d, act.motion,
                                            (self.scenario[0], self.scenario[1])))

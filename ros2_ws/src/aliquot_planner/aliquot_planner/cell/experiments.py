@@ -63,9 +63,12 @@ class Setup:
 
 def load_setup(cell_path: str | Path | None = None, sequencer_yaml: str | Path | None = None,
                zones_dir: str | Path | None = "build/zones", time_scale: float = 1.0,
-               cell: CellConfig | None = None, profile: str | None = None) -> Setup:
+               cell: CellConfig | None = None, profile: str | None = None, link_speed_cap: bool = False) -> Setup:
     """Read cell.yaml (layout, timing) and config/sequencer.yaml, the AUBO base from the zones artifact;
-    profile = a speed profile of `timing:` (None: cell.yaml's timing.profile), its cycle keys over the file's."""
+    profile = a speed profile of `timing:` (None: cell.yaml's timing.profile), its cycle keys over the file's.
+    link_speed_cap: plan the delta's tip speeds so its links keep the drivers' interaction link-speed cap
+    (cell/speedcap.py) when the whole cycle runs in `interaction` (use_dosing_scenario false), as the cell
+    must; the paper's timing model (Table 2, `aliquot experiments`) does not cap them."""
     cell = cell or load_cell_config(cell_path)
     name = profile_name(cell, profile)
     seq = {**load_node_params(sequencer_yaml), **cycle_overrides(cell, name)}
@@ -82,6 +85,10 @@ def load_setup(cell_path: str | Path | None = None, sequencer_yaml: str | Path |
     if time_scale != 1.0:
         params = params.scaled(time_scale)
         timing = cy.scaled_timing(timing, time_scale)
+    if link_speed_cap and not params.use_dosing_scenario:
+        from aliquot_planner.cell.speedcap import capped_timing
+
+        timing = capped_timing(timing, cell, layout)
     return Setup(params, timing, layout, seg, time_scale, name)
 
 

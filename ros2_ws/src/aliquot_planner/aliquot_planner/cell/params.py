@@ -17,7 +17,7 @@ import yaml
 from aliquot_planner.config import CellConfig, PayloadGeometry, repo_root
 
 #: Latencies of the cell's software, in real seconds: the same at any time scale.
-REAL_TIME_FIELDS = ("handshake_s", "motion_latency_s")
+REAL_TIME_FIELDS = ("handshake_s", "motion_latency_s", "command_lead_s")
 #: The gripper and tube geometry: cell.yaml `aubo.payload` (field -> PayloadGeometry key), set by with_payload,
 #: never in config/sequencer.yaml (one value, one place; the zones and the vision read the same).
 PAYLOAD_FIELDS = {"tube_length_m": "tube_length_m", "gripper_offset_m": "gripper_length_m",
@@ -62,6 +62,10 @@ class CycleParams:
     # late, and a motion is reported finished this long after its planned end (driver settle + status).
     handshake_s: float = 0.0
     motion_latency_s: float = 0.0
+    # The meeting in motion's trajectory is sent this far ahead of its start, stamped with the start (the delta
+    # driver starts it then): the sequencer's planning, DDS and the driver's checks fit in it (real seconds;
+    # below the delta driver's max_stamp_future_s).
+    command_lead_s: float = 0.4
     # Scenario rule (docs/protocols.md): the delta leaves for the dosing zone only when the AUBO has left the
     # interaction line, if true; otherwise at once after withdrawal.
     dosing_waits_for_aubo: bool = False

@@ -138,8 +138,10 @@ class CellPort(Protocol):
     def joints(self, robot: str) -> np.ndarray:
         """The robot's joints from a fresh status; CycleAborted when stale, missing or in FAULT."""
 
-    def execute(self, robot: str, t: np.ndarray, q: np.ndarray, name: str, duration: float) -> None:
-        """Send a joint trajectory and block until the driver reports it finished; CycleAborted otherwise."""
+    def execute(self, robot: str, t: np.ndarray, q: np.ndarray, name: str, duration: float,
+                start_at: float | None = None) -> None:
+        """Send a joint trajectory and block until the driver reports it finished; CycleAborted otherwise.
+        start_at [s, now()'s clock]: the driver starts it then (header.stamp), not on receipt."""
 
     def publish_scenario(self, scenario: str, carrying: str | None) -> None:
         """Announce the active zone scenario and what the AUBO carries."""
@@ -212,7 +214,10 @@ class CellRunner(Runner):
                 raise CycleAborted(f"{robot} is {jump:.3f} rad from the start of {motion.name}")
             q[0] = q_now
             t = self.within_link_speed(robot, t, q)
-            self.port.execute(robot, t, q, motion.name, max(motion.duration, float(t[-1])))
+            if act.start_at is not None and self.port.now() > act.start_at:
+                raise CycleAborted(f"{robot} {motion.name}: planned to start at {act.start_at:.3f} s, "
+                                   f"{self.port.now() - act.start_at:.3f} s late (raise command_lead_s)")
+            self.port.execute(robot, t, q, motion.name, max(motion.duration, float(t[-1])), start_at=act.start_at)
         t1 = self.port.now()
         self.intervals.append({"robot": robot, "name": motion.name, "tube": act.tube, "t0": t0, "t1": t1,
                                "planned_s": motion.duration})

@@ -52,6 +52,10 @@ class GuardedCore:
 
     robot = "robot"
     joint_names: tuple[str, ...] = ()
+    #: What the separation check sees when a motion is taken: the whole path (a robot that afterwards checks
+    #: only its measured pose, the AUBO), or its start (a robot that checks every streamed setpoint before it
+    #: writes it, the delta: its later samples meet the other robot where that one will be, not where it is)
+    separation_whole_path = True
 
     def __init__(self, backend, guard, limits: Limits, *, clock: SteadyWallClock | None = None,
                  guard_error: str | None = None, max_lease_s: float = 10.0, safety: SafetyParams | None = None,
@@ -119,8 +123,9 @@ class GuardedCore:
         """(joint path to zone-check (K, n) from the measured position, what _start executes). Outside the lock."""
         return motion.knots, motion
 
-    def _start(self, cid: str, motion: Motion, exe) -> str | None:
-        """Hand the checked motion to the arm (under the lock); the error text, or None when it runs."""
+    def _start(self, cid: str, motion: Motion, exe, start_mono: float | None = None) -> str | None:
+        """Hand the checked motion to the arm (under the lock); the error text, or None when it runs.
+        start_mono: when it should start [s, monotonic] (None or past: now), where the arm can honour it."""
         raise NotImplementedError
 
     def _remaining_path(self) -> np.ndarray | None:
@@ -468,12 +473,16 @@ class GuardedCore:
         except CommandRejected as exc:
             with self.lock:
                 return self._refuse(cid, str(exc))
+        # a stamp ahead of now (at most max_stamp_future_s) is the motion's start time (ROS's JointTrajectory
+        # convention): the delta starts then, on the monotonic clock; the AUBO starts on receipt
+        start_mono = self.clock.monotonic() + max(0.0, float(cmd.stamp_s) - self.clock.now()) if cmd.stamp_s else None
         return self._submit(cid, lambda q: check_against_arm(pts, q, self.joint_names, self.limits),
-                            sender, others)
+                            sender, others, start_mono)
 
     handle_trajectory = submit_trajectory
 
-    def _submit(self, cid: str, plan, sender: str | None = "*", others: list[str] | None = None) -> Outcome:
+    def _submit(self, cid: str, plan, sender: str | None = "*", others: list[str] | None = None,
+                start_mono: float | None = None) -> Outcome:
         """Gate, then validate + plan + zone-check OUTSIDE the lock (the control loop keeps its rate during a
         long check), then start only if nothing changed meanwhile."""
         with self.lock:
@@ -489,9 +498,10 @@ class GuardedCore:
             motion = plan(q_now)
             path, exe = self._plan(motion)
             res = self._guard_check(path, scenario, carrying)
-            sep = self.separation_refusal(path, scenario, motion) if res.ok else None
-            if sep and self.separation_refusal(path, scenario, motion, fresh=True) is None:
-                sep = self._recheck_on_newer_peer_states(path, scenario, motion, sep)
+            sep_path = path if self.separation_whole_path else path[:1]
+            sep = self.separation_refusal(sep_path, scenario, motion) if res.ok else None
+            if sep and self.separation_refusal(sep_path, scenario, motion, fresh=True) is None:
+                sep = self._recheck_on_newer_peer_states(sep_path, scenario, motion, sep)
         except (CommandRejected, ValueError) as exc:
             with self.lock:
                 return self._refuse(cid, str(exc))
@@ -517,7 +527,7 @@ class GuardedCore:
                                          "position); send the command again")
             self.running = cid
             self.last_command, self.last_result, self.last_reason = cid, "none", "running"
-            err = self._start(cid, motion, exe)
+            err = self._start(cid, motion, exe, start_mono)
             if err is not None:
                 return Outcome(False, err, self.last_result)
             self.counts["accepted"] += 1

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration
+from builtin_interfaces.msg import Time as BuiltinTime
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -224,7 +225,7 @@ class Sequencer(Node):
         try:
             setup = load_setup(self.p("cell_config") or None, self.p("params_file") or None,
                                _resolve(self.p("zones_dir")), float(self.p("time_scale")), cell=self.cell,
-                               profile=str(self.p("speed_profile")) or None)
+                               profile=str(self.p("speed_profile")) or None, link_speed_cap=True)
             model = setup.model(str(self.p("strategy")), float(self.p("delay_s")), int(self.p("cycles")))
         except (ValueError, OSError) as exc:
             return False, f"cannot start: {exc}"
@@ -313,11 +314,16 @@ class Sequencer(Node):
             raise CycleAborted(f"{robot} status has no joint positions")
         return np.asarray(st.joint_positions_rad, dtype=float)
 
-    def execute(self, robot: str, t: np.ndarray, q: np.ndarray, name: str, duration: float) -> None:
-        """Send a JointTrajectory (header.stamp = its id) and wait for the driver to report that id finished
-        (CellPort)."""
+    def execute(self, robot: str, t: np.ndarray, q: np.ndarray, name: str, duration: float,
+                start_at: float | None = None) -> None:
+        """Send a JointTrajectory (header.stamp = its id; start_at [s, ROS time] ahead of now: its start) and
+        wait for the driver to report that id finished (CellPort)."""
         msg = JointTrajectory()
-        stamp = self.get_clock().now().to_msg()
+        if start_at is None:
+            stamp = self.get_clock().now().to_msg()
+        else:
+            stamp = BuiltinTime(sec=int(math.floor(start_at)), nanosec=int((start_at - math.floor(start_at)) * 1e9)
+                                % 1_000_000_000)
         msg.header.stamp = stamp
         msg.header.frame_id = names.FRAME_CELL
         msg.joint_names = list(JOINT_NAMES[robot])
@@ -334,7 +340,7 @@ class Sequencer(Node):
                                       "duration_s": f"{duration:.4f}"}, component="motion")
         self.diag_pub.publish(diagnostics.array(stamp, st))
         self.traj_pub[robot].publish(msg)
-        timeout = duration + float(self.p("motion_timeout_margin_s"))
+        timeout = duration + float(self.p("motion_timeout_margin_s")) + max(0.0, (start_at or 0.0) - self.now())
 
         def finished():
             got = self.status.get(robot)
