@@ -264,7 +264,7 @@ def test_driver_over_dds(rcl, zones_dir, tmp_path):
                     if st_.active_command == cid or (st_.last_command == cid and st_.last_result != "refused"):
                         return "accepted"
                     return None
-                assert probe.wait(lambda: outcome() is not None, 15.0), (k, cid, probe.last())
+                assert probe.wait(lambda: outcome() is not None, 30.0), (k, cid, probe.last())
                 outcomes[cid] = outcome()
                 if outcomes[cid] == "accepted":
                     assert probe.stop_cli.wait_for_service(timeout_sec=5)

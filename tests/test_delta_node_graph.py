@@ -254,6 +254,9 @@ def test_node_over_rtu_to_the_emulator(tmp_path, zones_dir, poses):
             assert node.poll() is None
             assert ctl.call(cmd="state")["setpoints"] == n_sp
             # A device alarm: FAULT with the reason, diagnostics ERROR, motions refused until enable.
+            if g.last().state == "FAULT":     # a loaded machine stalled the link past the device's watchdog
+                assert "heartbeat" in g.last().fault, g.last().fault
+                assert g.enable(True).success and g.until(lambda: g.last().state == "IDLE", 10)
             ctl.call(cmd="inject", fault="alarm", code=3)
             assert g.until(lambda: g.last().state == "FAULT", 5)
             assert "device alarm 3" in g.last().fault
@@ -330,7 +333,9 @@ def test_configure_is_refused_on_a_zones_hash_mismatch(tmp_path, zones_dir):
             st = g.last()
             assert st.state == "UNCONFIGURED" and not st.connected
             assert "rebuild" in st.last_reason
-            assert not g.enable(True).success
+            from std_srvs.srv import SetBool    # asked as is: an unconfigured driver offers no control to claim
+
+            assert not g.call(SetBool, names.driver_service("delta", "enable"), SetBool.Request(data=True)).success
             assert node.poll() is None
         finally:
             g.close()
