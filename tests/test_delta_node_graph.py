@@ -333,7 +333,7 @@ def test_configure_is_refused_on_a_zones_hash_mismatch(tmp_path, zones_dir):
             st = g.last()
             assert st.state == "UNCONFIGURED" and not st.connected
             assert "rebuild" in st.last_reason
-            from std_srvs.srv import SetBool    # asked as is: an unconfigured driver offers no control to claim
+            from std_srvs.srv import SetBool  # asked as is: an unconfigured driver offers no control to claim
 
             assert not g.call(SetBool, names.driver_service("delta", "enable"), SetBool.Request(data=True)).success
             assert node.poll() is None
