@@ -135,7 +135,7 @@ def test_payload_gaps_match_dense_sampling(off, carrying):
 
 def test_tip_in_the_bore_is_the_meeting_and_its_wall_clearance_is_reported():
     pg = CELL.aubo.payload
-    for depth, radial in ((0.0, 0.0), (0.03, 0.002), (0.06, 0.005), (0.099, 0.0)):
+    for depth, radial in ((0.0005, 0.0), (0.03, 0.002), (0.06, 0.005), (0.099, 0.0)):   # 0.5 mm: inside, not on the mouth plane
         th = _theta_for_tip(M_TUBE + [radial, 0.0, -depth])
         ev = MODEL.evaluate(th[None], Q_TUBE[None], "tube")
         assert ev.meeting[0]
