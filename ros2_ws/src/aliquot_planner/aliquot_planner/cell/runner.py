@@ -15,11 +15,8 @@ import numpy as np
 
 from aliquot_planner.cell import cycle as cy
 from aliquot_planner.cell import joints
+from aliquot_planner.cell.speedcap import MARGIN as LINK_SPEED_MARGIN  # one margin: planned and slowed to
 from aliquot_planner.cell.trajectories import TrajectoryPlanner, is_still
-
-#: In `interaction` a trajectory's fastest link stays at this fraction of safety.link_speed_m_s (the drivers
-#: measure the same chord speeds between the same samples; the margin absorbs the stamp's rounding).
-LINK_SPEED_MARGIN = 0.95
 
 #: The action kinds (cell.cycle actions' `kind`), each a Runner method.
 KINDS = ("move", "wait", "poll", "signal", "until", "now", "set_scenario", "set_carrying", "photograph",

@@ -2,7 +2,7 @@
 
 In `interaction` each driver refuses a motion whose links move faster than its `safety.link_speed_m_s` (the
 other driver's separation check grows this robot by that speed). The delta's elbows and rods move faster than
-its tip (up to ~1.7x on this layout), so a cycle planned at the tip speeds of the timing model would be
+its tip (2.3x at worst on this layout), so a cycle planned at the tip speeds of the timing model would be
 refused, or slowed by the sequencer after it was planned, and a slowed meeting in motion arrives behind the
 tube. Planning the delta's fly and approach speeds at or below tip_speed_cap keeps the plan, the DES and the
 cell on the same times.
@@ -18,7 +18,8 @@ from aliquot_planner.config import CellConfig
 from aliquot_planner.interaction.timing import Timing
 from aliquot_planner.kinematics import delta as dk
 
-#: Plan links this far below the cap (the runner's LINK_SPEED_MARGIN): rounding and sampling stay clear of it.
+#: In `interaction` a trajectory's fastest link stays at this fraction of safety.link_speed_m_s, as planned here
+#: and as the runner slows it to (the drivers measure the same chord speeds; the margin absorbs rounding).
 MARGIN = 0.95
 
 

@@ -34,11 +34,11 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration
-from builtin_interfaces.msg import Time as BuiltinTime
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.time import Time as RosTime
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -322,8 +322,7 @@ class Sequencer(Node):
         if start_at is None:
             stamp = self.get_clock().now().to_msg()
         else:
-            stamp = BuiltinTime(sec=int(math.floor(start_at)), nanosec=int((start_at - math.floor(start_at)) * 1e9)
-                                % 1_000_000_000)
+            stamp = RosTime(nanoseconds=int(round(start_at * 1e9))).to_msg()
         msg.header.stamp = stamp
         msg.header.frame_id = names.FRAME_CELL
         msg.joint_names = list(JOINT_NAMES[robot])
