@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from aliquot_msgs_py.testing import Processes
+from aliquot_planner.hmi.control import holder_of
 from aliquot_planner.hmi.testing import (
     SLOW_MOVE,
     Probe,
@@ -94,6 +95,12 @@ def test_the_cli_drives_the_running_cell(tmp_path, zones_dir):
                 assert rc == 1 and not out["ok"] and "no single point of control" in out["message"], text
             rc, _, text = run_cli("enable", "scara")
             assert rc == 2 and "unknown robot" in text
+            # the CLI's leases are given back, or on a loaded machine lapse (a release that timed out): a lapse
+            # disarms, so wait until no lease is held and arm again where one lapsed, before the sequencer claims
+            assert probe.until(lambda: all(holder_of(probe.status[r]) is None for r in ROBOTS), 20), _show(probe)
+            if not all(probe.status[r].enabled for r in ROBOTS):
+                rc, out, text = run_cli("enable")
+                assert rc == 0 and out["ok"], text
 
             # the sequencer: start, pause, resume, stop
             # (a long photograph timeout: with no camera the run stays RUNNING at the photography point)
