@@ -26,12 +26,13 @@ from aliquot_planner.kinematics.aubo import JOINT_NAMES
 pytestmark = pytest.mark.ros
 
 CELL = load_cell_config()
+ENABLE_ANSWER_S = 40.0   # > startup_timeout_s + 4 x rpc_timeout_s, the driver's longest legitimate arming
 
 
 class Probe:
     """The test's side of the graph."""
 
-    def __init__(self):
+    def __init__(self, log: Path | None = None):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
@@ -40,6 +41,7 @@ class Probe:
         from std_srvs.srv import SetBool, Trigger
         from trajectory_msgs.msg import JointTrajectory
 
+        self.log = log   # the driver's log, shown when the driver does not answer
         self.node = rclpy.create_node("aubo_probe", namespace=names.NAMESPACE)
         self.scenario_pub = self.node.create_publisher(String, names.SCENARIO, qos.qos_for(names.SCENARIO))
         self.traj_pub = self.node.create_publisher(JointTrajectory, names.AUBO_TRAJECTORY,
@@ -98,8 +100,14 @@ class Probe:
         from std_srvs.srv import SetBool
         assert self.enable_cli.wait_for_service(timeout_sec=10.0)
         fut = self.enable_cli.call_async(SetBool.Request(data=on))
-        assert self.wait(fut.done, 15.0)
+        # Arming may power the arm on and release its brakes: up to startup_timeout_s (10 s) plus a few RPCs
+        # of rpc_timeout_s (3 s here) on a loaded machine, so the answer is awaited longer than that.
+        assert self.wait(fut.done, ENABLE_ANSWER_S), \
+            f"no answer to enable({on}) in {ENABLE_ANSWER_S} s; driver log:\n{self.log_tail()}"
         return fut.result()
+
+    def log_tail(self, n=4000):
+        return self.log.read_text()[-n:] if self.log is not None and self.log.exists() else "(no log)"
 
     def send(self, points, dt=0.5, names_=JOINT_NAMES, stamp=None):
         from builtin_interfaces.msg import Duration
@@ -171,7 +179,7 @@ def test_driver_over_dds(rcl, zones_dir, tmp_path):
         try:
             node, _ = start_driver(procs, emu.port, tmp_path, zones_dir, extra_env=creds, autostart=False)
             start_peer(procs, "delta", tmp_path / "delta_peer.log", zones_dir)   # the other robot (sim)
-            probe = Probe()
+            probe = Probe(tmp_path / "aubo_driver.log")
             assert probe.wait(lambda: probe.last() is not None and probe.last().state == "UNCONFIGURED", 30.0)
             assert not probe.enable(True).success                      # not active: refused
             from lifecycle_msgs.msg import Transition
@@ -339,7 +347,7 @@ def test_configure_refuses_a_zones_artifact_of_another_config(rcl, zones_dir, tm
     with Processes() as procs, EmulatorProcess() as emu:
         try:
             start_driver(procs, emu.port, tmp_path, bad)
-            probe = Probe()
+            probe = Probe(tmp_path / "aubo_driver.log")
             assert probe.wait(lambda: probe.last() is not None and probe.last().extra.get("error"), 30.0)
             st = probe.last()
             assert st.state == "UNCONFIGURED" and "built from config 000000000000" in st.extra["error"]

@@ -11,6 +11,7 @@ stopped spinning) stops and disarms the robot.
 """
 from __future__ import annotations
 
+import threading
 import time
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -31,7 +32,11 @@ def claim_request(holder: str, lease_s: float, release: bool = False) -> SetPara
 
 
 class ControlClient:
-    """Claims and renews the control of the named robots' drivers for `node`."""
+    """Claims and renews the control of the named robots' drivers for `node`.
+
+    A release is never overtaken by a renewal: renewals stop before the release is sent, and the release goes
+    out only once every renewal in flight has been answered (a driver answers one client in order), so a
+    driver slow to answer a release (its link down, stopping the arm) cannot be claimed again behind it."""
 
     def __init__(self, node, robots=names.ROBOTS, lease_s: float = 2.0, callback_group=None) -> None:
         self.node, self.robots, self.lease_s = node, tuple(robots), float(lease_s)
@@ -41,6 +46,9 @@ class ControlClient:
                                               callback_group=callback_group) for r in self.robots}
         self.held: dict[str, bool] = dict.fromkeys(self.robots, False)
         self.last: dict[str, str] = dict.fromkeys(self.robots, "")
+        self.wanted = False                     # the commander's intent: hold control (claim) or not (release)
+        self._lock = threading.Lock()           # the renewal timer runs on an executor thread
+        self._inflight: dict[str, object] = {}  # robot -> the claim (first or renewal) not yet answered
         self._timer = node.create_timer(self.lease_s / 3.0, self._renew, callback_group=callback_group)
 
     def _call(self, robot: str, release: bool = False):
@@ -51,13 +59,19 @@ class ControlClient:
     def _answer(self, robot: str, fut, release: bool) -> None:
         res = fut.result() if fut.done() else None
         if res is not None:
-            self.held[robot] = bool(res.result.successful) and not release
-            self.last[robot] = res.result.reason
+            with self._lock:
+                # a claim answered after the commander chose to release does not count as held
+                self.held[robot] = bool(res.result.successful) and not release and self.wanted
+                self.last[robot] = res.result.reason
 
     def _renew(self) -> None:
-        for r, held in self.held.items():
-            if held and self.clients[r].service_is_ready():
-                self._call(r)
+        with self._lock:
+            if not self.wanted:
+                return
+            for r, held in self.held.items():
+                busy = r in self._inflight and not self._inflight[r].done()
+                if held and not busy and self.clients[r].service_is_ready():
+                    self._inflight[r] = self._call(r)
 
     def _wait(self, futs, timeout: float, spin) -> bool:
         deadline = time.monotonic() + timeout
@@ -68,10 +82,14 @@ class ControlClient:
     def claim(self, timeout: float = 10.0, spin=None) -> tuple[bool, str]:
         """Claim every robot's control; (all granted, the drivers' answers). spin: called while waiting."""
         deadline = time.monotonic() + timeout
+        with self._lock:
+            self.wanted = True
         for r in self.robots:
             while not self.clients[r].service_is_ready() and time.monotonic() < deadline:
                 spin() if spin is not None else time.sleep(0.05)
-        futs = {r: self._call(r) for r in self.robots if self.clients[r].service_is_ready()}
+        with self._lock:
+            futs = {r: self._call(r) for r in self.robots if self.clients[r].service_is_ready()}
+            self._inflight.update(futs)
         self._wait(list(futs.values()), max(0.1, deadline - time.monotonic()), spin)
         for r, f in futs.items():   # done callbacks run later, on the executor: read the answers now
             self._answer(r, f, False)
@@ -80,9 +98,16 @@ class ControlClient:
 
     def release(self, timeout: float = 5.0, spin=None) -> tuple[bool, str]:
         """Give every robot's control back (a running motion stops; the arming stays)."""
+        deadline = time.monotonic() + timeout
+        with self._lock:
+            self.wanted = False
+            inflight = [f for f in self._inflight.values() if not f.done()]
+        self._wait(inflight, timeout, spin)     # a release sent before a renewal's answer could be overtaken
         futs = [self._call(r, release=True) for r in self.robots if self.clients[r].service_is_ready()]
-        ok = self._wait(futs, timeout, spin)
-        self.held = dict.fromkeys(self.robots, False)
+        ok = self._wait(futs, max(0.1, deadline - time.monotonic()), spin)
+        with self._lock:
+            self.held = dict.fromkeys(self.robots, False)
+            self._inflight.clear()
         return ok, "; ".join(f"{r}: {self.last[r]}" for r in self.robots)
 
     def close(self) -> None:

@@ -423,8 +423,12 @@ class GuardedDriverNode(LifecycleNode):
         elif not req.data:
             res.success, res.message = self.core.enable(False)
         else:
+            t0 = time.monotonic()
             sender, others = self._settled(lambda: self.sender_of_service(self.enable_service))
             res.success, res.message = self.core.enable(True, sender, others)
+            # Arming may power the arm on: say how long it took, so a slow controller shows in the log.
+            self.get_logger().info(f"enable from {sender or 'unknown sender'}: {res.message} "
+                                   f"({time.monotonic() - t0:.2f} s)")
             if not res.success:
                 self.reject(self.enable_service, res.message)
         self.publish_status(force=True)

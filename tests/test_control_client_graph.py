@@ -1,0 +1,109 @@
+"""ControlClient over real Fast DDS against a claim_control server that answers a release slowly (a driver
+whose link is down takes a second or more to stop the arm before it answers): no renewal may reach the driver
+after the release, or the driver is claimed again and the commander renews that claim for ever (the soak's
+delta_link_drop was never recovered so: every operator enable was refused, "control is held by
+/aliquot/sequencer")."""
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from aliquot_msgs_py import names
+from aliquot_msgs_py.testing import wait_for
+
+pytestmark = pytest.mark.ros
+
+RELEASE_ANSWER_S = 1.2   # how long the server takes to answer a release [s]
+LEASE_S = 0.6            # the client renews every LEASE_S / 3 = 0.2 s: several renewals fall in the wait
+
+
+class SlowReleaseServer:
+    """claim_control as the drivers serve it (one request at a time, in order), recording what arrives."""
+
+    def __init__(self):
+        import rclpy
+        from rcl_interfaces.srv import SetParametersAtomically
+        from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+        from rclpy.executors import MultiThreadedExecutor
+
+        self.node = rclpy.create_node("delta_driver", namespace=names.NAMESPACE)
+        self.requests: list[tuple[str, str]] = []    # (holder, "claim" | "release") in processing order
+        self.holder: str | None = None
+        self.node.create_service(SetParametersAtomically, names.driver_service("delta", "claim_control"),
+                                 self._on_claim, callback_group=MutuallyExclusiveCallbackGroup())
+        self.ex = MultiThreadedExecutor(num_threads=2)
+        self.ex.add_node(self.node)
+        self.thread = threading.Thread(target=self.ex.spin, daemon=True)
+        self.thread.start()
+
+    def _on_claim(self, req, res):
+        vals = {p.name: p.value for p in req.parameters}
+        holder, release = vals["holder"].string_value, vals["release"].bool_value
+        self.requests.append((holder, "release" if release else "claim"))
+        if release:
+            time.sleep(RELEASE_ANSWER_S)
+            self.holder = None
+            res.result.successful, res.result.reason = True, "released"
+        elif self.holder in (None, holder):
+            self.holder = holder
+            res.result.successful, res.result.reason = True, "granted"
+        else:
+            res.result.successful, res.result.reason = False, f"control is held by {self.holder}"
+        return res
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.fixture()
+def rcl():
+    import rclpy
+    rclpy.init()
+    try:
+        yield
+    finally:
+        rclpy.try_shutdown()
+
+
+def test_a_slow_release_is_not_overtaken_by_a_renewal(rcl):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from aliquot_planner.guarded.client import ControlClient
+
+    server = SlowReleaseServer()
+    node = rclpy.create_node("commander", namespace=names.NAMESPACE)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    ctl = ControlClient(node, ("delta",), lease_s=LEASE_S)
+    # The commander's node spins on its own thread, as the sequencer's does: the renewal timer runs there while
+    # release() waits on the caller's thread.
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [ex.spin_once(timeout_sec=0.02) for _ in iter(stop.is_set, True)],
+                               daemon=True)
+    spinner.start()
+    try:
+        ok, why = ctl.claim(timeout=20.0)
+        assert ok, why
+        assert server.holder == "/aliquot/commander"
+        assert wait_for(lambda: server.requests.count(("/aliquot/commander", "claim")) >= 3, 10.0), \
+            server.requests                                                       # renewals do go out
+        ok, why = ctl.release(timeout=10.0)
+        assert ok, why
+        assert not ctl.held["delta"]
+        time.sleep(5 * LEASE_S / 3.0)          # any renewal still queued or timed would have arrived by now
+        kinds = [k for _, k in server.requests]
+        assert kinds.count("release") == 1, server.requests
+        assert kinds[-1] == "release", f"a claim reached the driver after the release: {server.requests}"
+        assert server.holder is None
+        assert not ctl.held["delta"]
+    finally:
+        stop.set()
+        spinner.join(timeout=5.0)
+        ctl.close()
+        ex.shutdown()
+        node.destroy_node()
+        server.close()
