@@ -24,6 +24,7 @@ import argparse
 import json
 import os
 import random
+import signal
 import subprocess
 import sys
 import time
@@ -281,6 +282,10 @@ class Soak:
                 "events_seen": sum(self.seen["events"].values()), "events_lost": lost_ev}
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=20, help="stop after this many completed cycles (0: no limit)")
@@ -290,7 +295,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fault-rate", type=float, default=0.6, help="probability of a fault in a run")
     ap.add_argument("--fault-window-s", type=float, default=12.0, help="a fault comes this soon in a run [s]")
     ap.add_argument("--cycles-per-run", type=int, default=2)
-    ap.add_argument("--strategy", default="motion")
+    # photo: the meetings in motion do not run in the emulated cell yet (README, known gaps)
+    ap.add_argument("--strategy", default="photo")
     ap.add_argument("--delay", type=float, default=2.0, help="the delta's delay t0 [s, cell time]")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--config", default=None, help="demo settings (default config/demo.yaml)")
@@ -299,12 +305,17 @@ def main(argv: list[str] | None = None) -> int:
     if not args.cycles and not args.minutes:
         ap.error("give --cycles or --minutes")
     s = Soak(args)
+    # SIGTERM (a `timeout`, a CI runner) ends the soak like Ctrl-C: the finally below stops every process
+    signal.signal(signal.SIGTERM, _interrupt)
     t0 = time.monotonic()
     contacts: dict = {}
     try:
         s.setup()
         s.loop()
         time.sleep(1.5)     # the last statuses and the monitor's count reach the bag
+    except KeyboardInterrupt:
+        demo.log("soak: interrupted; the figures below are those of the runs so far")
+    try:
         contacts = dict(s.c.contacts or {})
     finally:
         demo.log("soak: shutting down every process ...")
