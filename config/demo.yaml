@@ -3,8 +3,11 @@ time_scale: 2.0          # the cycle runs this many times faster in the cell AND
                          # (speeds x k, accelerations x k^2, durations / k); reported times are cell times x k
 cycles_per_run: 1        # tubes per strategy and delay (runs of 1-2 min under the interaction speed cap; the e2e test runs 2)
 delays_s: [2.0, 4.0]     # delta delays t0 of Table 2 (cell time)
-strategies: [photo, stop] # the meetings at rest; the in-motion ones (photo_motion, motion) pass the drivers'
-                          # separation check offline but not yet in the cell: README, "Status and known gaps"
+strategies: [photo, stop] # the meetings at rest; the meetings in motion run with --strategies photo_motion motion
+                          # (at x1, below) but not yet reliably: README, "Status and known gaps"
+time_scale_by_strategy:  # these run at the paper's speeds: in a meeting in motion the dosing tip follows the
+  photo_motion: 1.0      # moving tube inside its 5.5 mm bore, and the two robots' states tens of ms apart put
+  motion: 1.0            # it up to ~4 mm off the axis at x1, past the bore at x2
 seed: 0                  # tubes: the first cycles_per_run tubes of the simulated vision's seeded model,
                          # written to build/demo/tubes.yaml and replayed for every run
 max_aliquots: 3          # of that model (dispensing is off the measured cycle but sets the run's length)

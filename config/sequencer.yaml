@@ -44,7 +44,8 @@ sequencer:
     grip_turn_spent_rack_rad: 0.0
     handshake_s: 0.0              # DES only: time for a waiting robot to hear the other's status [real s]
     motion_latency_s: 0.10        # DES only: a motion is reported finished this long after its planned end
-    command_lead_s: 0.4           # the meeting in motion is sent this far ahead, stamped with its start [real s]
+    command_lead_s: 0.4           # both robots' parts of a meeting in motion are sent this far ahead, stamped
+                                  # with their common start, and both drivers start them then [real s]
                                   # (planning, DDS and the delta driver's checks took 0.15-0.25 s; the delta
                                   # driver refuses stamps more than its max_stamp_future_s 0.5 s ahead)
                                   # [real s]; measured in the emulated cell: +0.09..0.14 s per delta motion

@@ -11,6 +11,7 @@ import yaml
 from aliquot_planner.cell import experiments as ex
 from aliquot_planner.cell import plancheck
 from aliquot_planner.config import load_cell_config
+from aliquot_planner.demo import time_scale_of
 from aliquot_planner.zones.guard import ZoneGuard
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -27,8 +28,8 @@ def cell_run(tmp_path_factory, zones_dir):
 
 @pytest.mark.parametrize("strategy", ["photo", "stop", "photo_motion", "motion"])
 def test_cycle_passes_the_guard_and_never_touches(cell_run, zones_dir, strategy):
-    path, cell, guard, k, demo = cell_run
-    setup = ex.load_setup(path, None, zones_dir, k, cell=cell)
+    path, cell, guard, _k, demo = cell_run
+    setup = ex.load_setup(path, None, zones_dir, time_scale_of(demo, strategy), cell=cell)
     a = demo.get("aubo_driver", {})
     sim, rep = plancheck.check(setup.model(strategy, 4.0, 2), ex.tube_list(2), cell, guard,
                                aubo_v=float(a.get("max_joint_speed_rad_s", 1.0)),

@@ -14,6 +14,7 @@ from aliquot_planner.cell import experiments as ex
 from aliquot_planner.cell import monitor, pairing, plancheck
 from aliquot_planner.cell.contact import ClearanceModel, min_separation
 from aliquot_planner.config import load_cell_config
+from aliquot_planner.demo import time_scale_of
 
 ROOT = Path(__file__).resolve().parents[1]
 RATE_S = {"delta": 0.02, "aubo": 0.05}
@@ -24,7 +25,15 @@ def demo_setup(zones_dir):
     demo = yaml.safe_load((ROOT / "config" / "demo.yaml").read_text())
     p = ROOT / "config" / "cell.yaml"      # the demo runs cell.yaml's layout (Figure 26)
     cell = load_cell_config(p)
-    return cell, ex.load_setup(p, None, zones_dir, float(demo["time_scale"]), cell=cell, link_speed_cap=True), demo
+    setups = {}
+
+    def setup_for(strategy: str):
+        """The strategy's setup at the time scale the demo runs it at (demo.time_scale_of)."""
+        k = time_scale_of(demo, strategy)
+        if k not in setups:
+            setups[k] = ex.load_setup(p, None, zones_dir, k, cell=cell, link_speed_cap=True)
+        return setups[k]
+    return cell, setup_for, demo
 
 
 def simulated(setup, cell, demo, strategy, params=None, intervals=None):
@@ -58,8 +67,8 @@ def simulated(setup, cell, demo, strategy, params=None, intervals=None):
 
 @pytest.mark.parametrize("strategy", ["photo", "stop", "photo_motion", "motion"])
 def test_every_strategy_keeps_the_payload_clear_by_the_separation(demo_setup, strategy):
-    cell, setup, demo = demo_setup
-    series, sc, base = simulated(setup, cell, demo, strategy)
+    cell, setup_for, demo = demo_setup
+    series, sc, base = simulated(setup_for(strategy), cell, demo, strategy)
     model = ClearanceModel(cell, base)
     assert model.min_separation_m == min_separation(cell)
     for shift in (0.0, -0.05, 0.05):
@@ -81,7 +90,8 @@ def test_leaving_together_keeps_the_separation_on_figure_26(demo_setup):
     aubo_leaves_after_delta. Measured on Figure 26, both orders keep the same least gap (the tool at the tube's
     mouth during the meeting itself, 10.1-10.7 mm over the strategies), so leaving together must stay clear too.
     """
-    cell, setup, demo = demo_setup
+    cell, setup_for, demo = demo_setup
+    setup = setup_for("photo")
     gaps = {}
     for together in (False, True):
         params = dataclasses.replace(setup.params, aubo_leaves_after_delta=not together)
@@ -144,9 +154,9 @@ def test_the_cycle_passes_the_drivers_separation_check(demo_setup, strategy):
     """On cell.yaml's layout every strategy's cycle passes the check the drivers run in `interaction`, with the
     other robot's state 50 ms old (both drivers publish at 50 Hz: up to 20 ms, plus a loaded machine's latency;
     a motion refused only for an older state waits for a newer one, up to separation_hold_s)."""
-    cell, setup, demo = demo_setup
+    cell, setup_for, demo = demo_setup
     intervals = []
-    series, sc, base = simulated(setup, cell, demo, strategy, intervals=intervals)
+    series, sc, base = simulated(setup_for(strategy), cell, demo, strategy, intervals=intervals)
     refused, least = separation_refusals(cell, series, sc, base, intervals)
     assert refused == {}, {k: (round(v[0] * 1e3, 1), round(v[1], 2)) for k, v in refused.items()}
     assert sum(iv.robot == "aubo" for iv in intervals) > 5 and np.isfinite(least[0])
@@ -167,7 +177,7 @@ def test_the_check_refuses_the_layout_the_cell_ran_before(demo_setup, zones_dir,
     p = tmp_path / "cell.yaml"
     p.write_text(text)
     cell = load_cell_config(p)
-    setup = ex.load_setup(p, None, zones_dir, float(demo["time_scale"]), cell=cell, link_speed_cap=True)
+    setup = ex.load_setup(p, None, zones_dir, time_scale_of(demo, "photo"), cell=cell, link_speed_cap=True)
     intervals = []
     series, sc, base = simulated(setup, cell, demo, "photo", intervals=intervals)
     refused, _ = separation_refusals(cell, series, sc, base, intervals)

@@ -207,6 +207,37 @@ def test_the_meeting_in_the_corridor_is_exempt_and_only_it(guard, zones_dir):
     assert (g_a.other_link, g_a.own_link) not in exempt, g_a
 
 
+def test_in_the_moving_tube_the_drivers_judge_the_tube_and_the_monitor_the_bore(guard, zones_dir):
+    """The drivers compare states tens of ms apart: at the tube's speed a tip that is in the bore shows 5-7 mm
+    off its axis (the bore's radius is 5.5 mm), and judged on the bore every meeting in motion was refused
+    mid-way (one robot stopping with the tip in the moving tube). Below the mouth the drivers take the tube's
+    capsule radius; the contact monitor, which pairs both states by stamp, still judges the bore: the same
+    tip 7 mm off the axis is a contact there, and 20 mm off it is refused by the drivers too."""
+    from aliquot_planner.cell import experiments as ex
+    from aliquot_planner.cell import joints
+    from aliquot_planner.cell.contact import ClearanceModel
+    from aliquot_planner.kinematics import payload as pl
+
+    sep = SeparationCheck(CELL, guard.base, SAFETY)
+    line0 = np.array(CELL.section("layout")["photo_point_m"])
+    along = np.array(CELL.section("layout")["interaction_direction"], float)
+    params = ex.load_setup(cell=CELL, zones_dir=zones_dir).params
+    q_aubo = joints.aubo_joints(line0[None], np.array([params.grip_turn_line_rad]), CELL, params, None)[0]
+    mouth, _ = pl.tube_mouth_axis(q_aubo, CELL.aubo, guard.base)
+    down = np.array([0.0, 0.0, -0.03])
+    exempt = {(d, a) for d in ("tool", "platform_12", "platform_23", "platform_31") for a in ("tube", "gripper")}
+    off7 = joints.delta_joints((mouth + down + 0.007 * along)[None], CELL)
+    off20 = joints.delta_joints((mouth + down + 0.020 * along)[None], CELL)
+    g7 = sep.check("delta", off7, None, q_aubo, "tube", 0.02)
+    assert (g7.own_link, g7.other_link) not in exempt, g7
+    g_a = sep.check("aubo", q_aubo[None], "tube", off7[0], None, 0.02)      # the AUBO's side, the same
+    assert (g_a.other_link, g_a.own_link) not in exempt, g_a
+    g20 = sep.check("delta", off20, None, q_aubo, "tube", 0.02)
+    assert not g20.ok and (g20.own_link, g20.other_link) in exempt, g20
+    ev = ClearanceModel(CELL, guard.base).evaluate(off7, q_aubo[None], "tube")
+    assert not ev.meeting[0] and ev.least[0] < 0.0, (ev.meeting, ev.least)   # the monitor: a contact
+
+
 def test_a_protective_stop_faults_until_an_explicit_enable(guard):
     d, a = make_pair(guard)
     for c in (d, a):
@@ -352,8 +383,14 @@ def test_a_trajectory_refused_for_the_state_age_is_checked_again_on_newer_states
     a.separation_hold_s = 0.6
     try:
         a.peer.update(theta, time.monotonic() - 0.35)            # a loaded machine: the state is late
+        feeding = threading.Event()
         if fresh_after_s is not None:
-            threading.Timer(fresh_after_s, lambda: a.peer.update(theta, time.monotonic())).start()
+            def feed():     # then new states at 50 Hz, as the other driver publishes them (one alone may be
+                time.sleep(fresh_after_s)     # too old by the time a loaded machine rechecks it)
+                while not feeding.is_set():
+                    a.peer.update(theta, time.monotonic())
+                    time.sleep(0.02)
+            threading.Thread(target=feed, daemon=True).start()
         t0 = time.monotonic()
         out = a.submit_trajectory(TrajectoryCommand(list(AUBO_JOINTS), path[1:].tolist(),
                                                     list(np.linspace(0.5, 2.0, len(path) - 1)), time.time(), "late"))
@@ -363,8 +400,9 @@ def test_a_trajectory_refused_for_the_state_age_is_checked_again_on_newer_states
             assert waited >= 0.55
         else:
             assert out.accepted, out.reason
-            assert waited >= fresh_after_s - 0.01 and a.counts["separation_rechecks"] == 1
+            assert waited >= fresh_after_s - 0.01 and a.counts["separation_rechecks"] >= 1
     finally:
+        feeding.set()
         a.stop("test over")
         d.release()
 
@@ -393,4 +431,79 @@ def test_a_delta_trajectory_stamped_ahead_starts_at_its_stamp(guard):
         assert d.last_result == "succeeded", d.last_reason
         assert time.monotonic() - t_send >= lead + 0.5 - 0.02
     finally:
+        d.release()
+
+
+def _run_aubo(a, timeout=8.0):
+    """Poll the AUBO core (as its node's tick does) until its motion ends."""
+    deadline = time.monotonic() + timeout
+    while a.running is not None and time.monotonic() < deadline:
+        a.poll()
+        time.sleep(0.01)
+
+
+def test_an_aubo_trajectory_stamped_ahead_is_queued_at_its_stamp(guard):
+    """The AUBO's controller queue has no start time: a stamp ahead is kept by queueing the points then, so the
+    tube of a meeting in motion starts with the delta. Until then the arm stands and the motion is active."""
+    d, a = make_pair(guard, scenario="home")
+    try:
+        q0 = np.array(a._measured_q())
+        path = q0 + np.linspace(0.0, 1.0, 4)[1:, None] * np.array([0.03, 0.0, 0.0, 0.0, 0.0, 0.0])
+        lead = 0.4
+        t_send = time.monotonic()
+        out = a.submit_trajectory(TrajectoryCommand(list(AUBO_JOINTS), path.tolist(), [0.2, 0.4, 0.6],
+                                                    a.clock.now() + lead, "ahead"))
+        assert out.accepted, out.reason
+        assert a.running == "ahead"
+        while time.monotonic() < t_send + lead - 0.1:
+            a.poll()
+            assert np.max(np.abs(a.backend.read_state().q - q0)) < 1e-6, "moved before its stamp"
+            assert a.running == "ahead", (a.last_result, a.last_reason)
+            time.sleep(0.01)
+        _run_aubo(a)
+        assert a.last_result == "succeeded", a.last_reason
+        assert time.monotonic() - t_send >= lead + 0.6 - 0.02
+    finally:
+        a.stop("test over")
+        d.release()
+
+
+def test_an_aubo_motion_stopped_before_its_stamp_is_never_sent(guard):
+    d, a = make_pair(guard, scenario="home")
+    try:
+        q0 = np.array(a._measured_q())
+        path = q0 + np.linspace(0.0, 1.0, 4)[1:, None] * np.array([0.03, 0.0, 0.0, 0.0, 0.0, 0.0])
+        out = a.submit_trajectory(TrajectoryCommand(list(AUBO_JOINTS), path.tolist(), [0.2, 0.4, 0.6],
+                                                    a.clock.now() + 0.3, "dropped"))
+        assert out.accepted, out.reason
+        assert a.stop("operator")[0]
+        time.sleep(0.6)
+        a.poll()
+        assert a.last_command == "dropped" and a.last_result == "stopped"
+        snap = a.backend.read_state()
+        assert snap.exec_id == -1 and np.max(np.abs(snap.q - q0)) < 1e-6, "a stopped motion reached the arm"
+    finally:
+        d.release()
+
+
+def test_an_aubo_motion_the_other_robot_refuses_at_its_start_is_aborted_unsent(guard):
+    """Checked when taken against a new delta state, the path is checked again at its start time: the delta's
+    state is then 0.4 s old and its growth closes the gap, so the motion ends aborted and nothing moved."""
+    sep = SeparationCheck(CELL, guard.base, SAFETY)
+    path, theta = _aubo_path_near_the_delta(guard, sep)
+    d, a = make_pair(guard, q_aubo=path[0], theta=theta, scenario="interaction")
+    try:
+        a.peer.update(theta, time.monotonic())
+        out = a.submit_trajectory(TrajectoryCommand(list(AUBO_JOINTS), path[1:].tolist(),
+                                                    list(np.linspace(0.5, 2.0, len(path) - 1)),
+                                                    a.clock.now() + 0.4, "late_start"))
+        assert out.accepted, out.reason
+        time.sleep(0.6)
+        a.poll()
+        assert a.last_command == "late_start" and a.last_result == "aborted", (a.last_result, a.last_reason)
+        assert "at its start time" in a.last_reason and "comes within" in a.last_reason, a.last_reason
+        snap = a.backend.read_state()
+        assert snap.exec_id == -1 and np.max(np.abs(snap.q - path[0])) < 1e-6
+    finally:
+        a.stop("test over")
         d.release()

@@ -9,6 +9,7 @@ limits narrowed by the controller's (read at connect).
 """
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 
@@ -27,6 +28,8 @@ from aliquot_planner.guarded.core import CARRYING, SCENARIOS, GuardedCore, Outco
 from aliquot_planner.kinematics.aubo import anchors
 
 __all__ = ["CARRYING", "SCENARIOS", "CoreParams", "DriverCore", "Outcome"]
+
+START_AHEAD_MIN_S = 0.005   # a start nearer than this [s] is now: the motion is queued at once
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,7 @@ class DriverCore(GuardedCore):
         self.lifecycle_active = True      # the node deactivates it; a bare core (tests, benches) is active
         self.separation_hold_s = self.p.separation_hold_s
         self._active_path: np.ndarray | None = None
+        self._pending: str | None = None  # a motion accepted with a start ahead, queued on the controller then
         self._active_sent_at = 0.0
         self._seen_busy = False
         self.snapshot: RobotSnapshot | None = None
@@ -162,14 +166,28 @@ class DriverCore(GuardedCore):
         return None
 
     def _start(self, cid, motion, exe, start_mono=None) -> str | None:
-        """Each point after the measured start is one queued moveJoint lasting at least its interval (queued
-        at once: the controller's queue has no start time, so start_mono is not honoured)."""
+        """Each point after the measured start is one queued moveJoint lasting at least its interval. The
+        controller's queue has no start time: a start ahead (the stamp's, start_mono) is kept by queueing the
+        points then, from a timer, after a last separation check against the other robot's newest state; a
+        stop, fault or disarm before then drops them unsent."""
         q, dts = motion.knots[1:], np.diff(motion.times_s)
         self._active_path = q.copy()
+        self._seen_busy = False
+        points = [(qk, self.p.max_joint_accel_rad_s2, self.p.max_joint_speed_rad_s, float(dt))
+                  for qk, dt in zip(q, dts, strict=True)]
+        delay = float(start_mono) - self.clock.monotonic() if start_mono is not None else 0.0
+        if delay > START_AHEAD_MIN_S:
+            self._pending = cid
+            timer = threading.Timer(delay, self._send_pending, args=(cid, points, motion.knots))
+            timer.daemon = True
+            timer.start()
+            return None
+        return self._send(points)
+
+    def _send(self, points) -> str | None:
         self._active_sent_at, self._seen_busy = time.monotonic(), False
         try:
-            self.backend.move_joints([(qk, self.p.max_joint_accel_rad_s2, self.p.max_joint_speed_rad_s, float(dt))
-                                      for qk, dt in zip(q, dts, strict=True)])
+            self.backend.move_joints(points)
         except CommandNotExecuted as exc:
             self.stop(f"controller did not take the motion: {exc}")
             self.last_result = "aborted"
@@ -179,8 +197,25 @@ class DriverCore(GuardedCore):
             return self.last_reason
         return None
 
+    def _send_pending(self, cid: str, points, knots: np.ndarray) -> None:
+        """At the motion's start time: queue it, unless it ended meanwhile or the other robot now refuses it."""
+        with self.lock:
+            if self._pending != cid or self.running != cid:
+                return                      # stopped, faulted or disarmed before its start: nothing was sent
+            self._pending = None
+            if not self.enabled or self.fault:
+                self._finish("aborted", "disarmed before its start time")
+                return
+            why = self.separation_refusal(knots, self.scenario)
+            if why:
+                self._finish("aborted", f"at its start time: {why}")
+                self.events.append(f"{cid} not started: {why}")
+                return
+            self._send(points)
+
     def _on_finished(self) -> None:
         self._active_path = None
+        self._pending = None
 
     def _remaining_path(self):
         if self._active_path is None:
@@ -215,7 +250,7 @@ class DriverCore(GuardedCore):
                     self.stop(why)
                     self.last_result = "aborted"
                     return snap
-            if self.running is not None and self._active_path is not None:
+            if self.running is not None and self._active_path is not None and self._pending is None:
                 if snap.exec_id != -1 or not snap.steady:
                     self._seen_busy = True
                 elif self._seen_busy or time.monotonic() - self._active_sent_at > self.p.completion_grace_s:

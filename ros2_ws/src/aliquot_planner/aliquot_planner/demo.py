@@ -42,6 +42,15 @@ def load_demo_config(path: str | Path | None) -> dict:
     return yaml.safe_load(p.read_text()) or {}
 
 
+def time_scale_of(cfg: dict, strategy: str) -> float:
+    """The time scale a strategy runs at: demo.yaml time_scale_by_strategy, else time_scale (1.0)."""
+    by = cfg.get("time_scale_by_strategy") or {}
+    k = float(by.get(strategy, cfg.get("time_scale", 1.0)))
+    if not (k > 0.0):
+        raise SystemExit(f"demo settings: the time scale of {strategy} must be > 0, got {k}")
+    return k
+
+
 class Cell:
     """The long-lived processes of the emulated cell and a small rclpy client to drive and watch them."""
 
@@ -362,14 +371,19 @@ def run(argv: list[str] | None = None) -> int:
     from aliquot_planner.cell import experiments as ex
 
     cell = load_cell_config(cell_path)
-    scaled = out / "cell_scaled.yaml"
     profile = cfg.get("speed_profile") or None      # cell.yaml timing profile (None: its timing.profile)
-    scaled.write_text(yaml.safe_dump(ex.scaled_cell_raw(cell.raw, k, profile), sort_keys=False))
+    k_of = {s_: time_scale_of(cfg, s_) for s_ in strategies}
+    scaled = {}                                     # time scale -> the coordinator's scaled cell.yaml
+    for k_ in sorted(set(k_of.values())):
+        scaled[k_] = out / (f"cell_scaled_x{k_:g}.yaml" if len(set(k_of.values())) > 1 else "cell_scaled.yaml")
+        scaled[k_].write_text(yaml.safe_dump(ex.scaled_cell_raw(cell.raw, k_, profile), sort_keys=False))
     tubes = write_tubes(out / "tubes.yaml", n, int(cfg.get("seed", 0)), cfg.get("max_aliquots"))
     seq_params = write_sequencer_params(out / "sequencer.yaml", cfg.get("sequencer") or {})
-    setup = ex.load_setup(cell_path, seq_params, zones, k, cell=cell, profile=profile, link_speed_cap=True)
     tinfo = des.tubes_from_vision(tubes)
-    des_table = ex.run_table(setup, tinfo, tuple(delays), tuple(strategies))
+    des_table, setup = {}, None
+    for k_ in sorted(set(k_of.values())):
+        setup = ex.load_setup(cell_path, seq_params, zones, k_, cell=cell, profile=profile, link_speed_cap=True)
+        des_table.update(ex.run_table(setup, tinfo, tuple(delays), tuple(s_ for s_ in strategies if k_of[s_] == k_)))
 
     # 3. the cell
     # a test run's private domain (root conftest), else a random one of our own
@@ -398,7 +412,7 @@ def run(argv: list[str] | None = None) -> int:
 
         def start_coordinator(i: int):
             s_, d_ = runs_todo[i]
-            return c.ros("coordinator", "coordinator.yaml", *coordinator_overrides(s_, d_, k, scaled),
+            return c.ros("coordinator", "coordinator.yaml", *coordinator_overrides(s_, d_, k_of[s_], scaled[k_of[s_]]),
                          name=f"coordinator_{s_}_{d_:g}")
 
         coord = start_coordinator(0)
@@ -417,7 +431,8 @@ def run(argv: list[str] | None = None) -> int:
                         raise RuntimeError("the coordinator did not come up")
                     time.sleep(0.1)
                 time.sleep(0.5)   # let discovery match its subscriptions
-                c.set_params("/aliquot/sequencer", {"strategy": strategy, "delay_s": float(delay)})
+                c.set_params("/aliquot/sequencer", {"strategy": strategy, "delay_s": float(delay),
+                                                    "time_scale": k_of[strategy]})
                 before = len(read_runs(results_file))
                 tips_before = len(c.tips)
                 ok, msg = c.trigger("/aliquot/sequencer/start", timeout=30.0)
@@ -506,7 +521,7 @@ def run(argv: list[str] | None = None) -> int:
     demo_judge.report(out / "report.json", contacts=contacts, tally=c.tally, share=share,
                       layout_source=layout_source, cycle_table=cycle_table, agreement_=agree,
                       failures=failures, lost=lost)
-    write_report(out, table, contacts, failures, rep_dir, bag, k, n, time.monotonic() - t_start)
+    write_report(out, table, contacts, failures, rep_dir, bag, k_of, n, time.monotonic() - t_start)
     log(f"report: {out / 'report.md'}; bag: {bag}; {time.monotonic() - t_start:.0f} s in all")
     for f in failures:
         log(f"FAILED: {f}")
@@ -553,18 +568,21 @@ def _mm(x) -> str:
     return "-" if x is None else f"{x * 1e3:.1f}"
 
 
-def write_report(out: Path, table: str, contacts: dict, failures: list[str], rep_dir: Path, bag: Path, k: float,
-                 n: int, elapsed: float) -> None:
+def write_report(out: Path, table: str, contacts: dict, failures: list[str], rep_dir: Path, bag: Path,
+                 k_of: dict[str, float], n: int, elapsed: float) -> None:
     """build/demo/report.md: the table, the contact count, the bag and the bag report's figures."""
     figs = sorted(rep_dir.glob("*.png")) if rep_dir.is_dir() else []
+    scales = ", ".join(f"{s_} ×{k_:g}" for s_, k_ in k_of.items())
+    ks = sorted(set(k_of.values()))
     md = ["# Emulated cell: Table 2 strategies", "",
           f"Cycle time = photograph → the AUBO's release of the tube in the spent rack (Table 2's measure), "
           f"{n} tube(s) per run, cell time "
-          f"(the cell ran ×{k:g} faster; measured times × {k:g}). DES = `aliquot experiments` on the same tubes.",
-          "", "```", table, "```", "",
+          f"(the cell ran k times faster, {scales}; measured times × k). DES = `aliquot experiments` on the "
+          "same tubes.", "", "```", table, "```", "",
           "The DES column again: `aliquot experiments --config config/cell.yaml --params "
-          f"build/demo/sequencer.yaml --tubes-file build/demo/tubes.yaml --tubes {n} --time-scale {k:g} "
-          "--delays 2 4`. The difference is reported, not judged (report.json des_agreement).", "",
+          f"build/demo/sequencer.yaml --tubes-file build/demo/tubes.yaml --tubes {n} --time-scale K "
+          f"--delays 2 4` with K in {', '.join(f'{k_:g}' for k_ in ks)}. The difference is reported, not judged "
+          "(report.json des_agreement).", "",
           f"Contacts between the robots' links: **{contacts.get('contacts')}** (the monitor's least gap "
           f"{contacts.get('min_gap_m')} m, {contacts.get('samples')} samples).", "",
           f"Least gap between the robots, payload included (from the bag, stamp-paired: `least_gap_m`): "

@@ -454,13 +454,18 @@ def aubo_script(m: CycleModel):
         yield Signal(("plan", k), plan)
         # the photograph's turn, then (until t1) holding, then the move on the red line: one trajectory
         now = yield Now()
+        # the calculated point in motion: the tube's trajectory is sent command_lead_s ahead and both drivers
+        # start their parts at its stamp (the delta's intercept is timed from the tube's law)
+        ahead = m.params.command_lead_s if in_motion and plan.mode != "photo" and m.strategy != "photo_motion" \
+            else 0.0
+        start = now + ahead
         turn = (mo.turn_motion("photo_turn", lay.photo_point, p.aubo_photo_turn_rad, p.aubo_photo_turn_speed_radps,
                                az_line) if m.turn_s > 0 else None)
         t_turn = turn.duration if turn is not None else 0.0
-        hold_s = max(info.t_photo + m.t1 - (now + t_turn), 0.0)
+        hold_s = max(info.t_photo + m.t1 - (start + t_turn), 0.0)
         lead = [x for x in (turn, mo.hold("aubo", "hold_for_t1", lay.photo_point, hold_s, "tube", az_line)
                             if hold_s > 0 else None) if x is not None]
-        t_line = now + t_turn + hold_s           # when the tube starts along the line
+        t_line = start + t_turn + hold_s         # when the tube starts along the line
         here = lay.photo_point.copy()
         tm = m.timing
         if not in_motion:
@@ -481,32 +486,34 @@ def aubo_script(m: CycleModel):
                 yield Move(mo.chain("photo_turn", *lead), k)
             yield Signal(("aubo_ready", k), here)
             t_mouth, _ = yield Wait(("tip_at_mouth", k))
-            t0 = yield Now()
+            # the tube and the tip in it start together, at a stamp command_lead_s ahead
+            t0 = (yield Now()) + m.params.command_lead_s
             rest = m.intake(info.levels_m, float(lay.photo_point[2]))
             line = mo.line_motion("aubo", "along_line", lay.photo_point, lay.direction,
                                   m.line_profile(0.0, max((t_mouth - t0) + rest.duration, 0.0)), "tube", az_line)
             yield Signal(("line", k), (t0, line))
-            yield Move(line, k)
+            yield Move(line, k, start_at=t0)
             here = line.end
         elif m.strategy in OVERLAP:
             if lead:
                 yield Move(mo.chain("photo_turn", *lead), k)
             if m.overlaps:      # the red line is the interaction zone's: not entered while the delta doses
                 yield Wait(("interaction", k))
-            t_line = yield Now()
+            t_line = (yield Now()) + m.params.command_lead_s     # started at its stamp, with the delta's part
             # the meeting from the delta's release and both robots' real velocity profiles, at the real start
             brake_at = (m.meeting_time(t_line, m.release_time(plan)) - t_line) + m.intake_s(info.levels_m)
             line = mo.line_motion("aubo", "along_line", lay.photo_point, lay.direction,
                                   m.line_profile(0.0, max(brake_at, 0.0)), "tube", az_line)
             yield Signal(("line", k), (t_line, line))
-            yield Move(line, k)
+            yield Move(line, k, start_at=t_line)
             here = line.end
         else:
             brake_at = (plan.t_meet - t_line) + m.intake_s(info.levels_m)
             line = mo.line_motion("aubo", "along_line", lay.photo_point, lay.direction,
                                   m.line_profile(0.0, max(brake_at, 0.0)), "tube", az_line)
             yield Signal(("line", k), (t_line, line))
-            yield Move(mo.chain("turn_and_along_line", *lead, line) if lead else line, k)
+            yield Move(mo.chain("turn_and_along_line", *lead, line) if lead else line, k,
+                       start_at=start if ahead > 0 else None)
             here = line.end
         yield Wait(("withdrawn", k))
         if p.aubo_leaves_after_delta and not p.dosing_waits_for_aubo:
@@ -580,10 +587,11 @@ def delta_script(m: CycleModel):
                 at_mouth = yield Now()
                 yield Signal(("tip_at_mouth", k), at_mouth)
                 _, (t_tube0, line) = yield Wait(("line", k))
-                start = yield Now()
+                now = yield Now()
+                start = max(now, t_tube0)        # with the tube, at its stamp
                 sched = m.intake(info.levels_m, z_mouth)
                 last = mo.track_motion("intake_in_motion", line, start - t_tube0, (0.0, 0.0), sched, z_mouth, -1.0)
-                yield Move(last, k)
+                yield Move(last, k, start_at=start if start > now else None)
         t_w = yield Now()
         yield Signal(("withdrawn", k), t_w)
         cur = last.end

@@ -62,9 +62,9 @@ class CycleParams:
     # late, and a motion is reported finished this long after its planned end (driver settle + status).
     handshake_s: float = 0.0
     motion_latency_s: float = 0.0
-    # The meeting in motion's trajectory is sent this far ahead of its start, stamped with the start (the delta
-    # driver starts it then): the sequencer's planning, DDS and the driver's checks fit in it (real seconds;
-    # below the delta driver's max_stamp_future_s).
+    # Both robots' parts of a meeting in motion are sent this far ahead of their start, stamped with it (both
+    # drivers start them then): the sequencer's planning, DDS and the drivers' checks fit in it (real seconds;
+    # below the drivers' max_stamp_future_s).
     command_lead_s: float = 0.4
     # Scenario rule (docs/protocols.md): the delta leaves for the dosing zone only when the AUBO has left the
     # interaction line, if true; otherwise at once after withdrawal.

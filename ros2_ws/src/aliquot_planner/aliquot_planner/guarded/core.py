@@ -474,7 +474,7 @@ class GuardedCore:
             with self.lock:
                 return self._refuse(cid, str(exc))
         # a stamp ahead of now (at most max_stamp_future_s) is the motion's start time (ROS's JointTrajectory
-        # convention): the delta starts then, on the monotonic clock; the AUBO starts on receipt
+        # convention): both drivers start it then, on the monotonic clock (the AUBO queues it on its controller then)
         start_mono = self.clock.monotonic() + max(0.0, float(cmd.stamp_s) - self.clock.now()) if cmd.stamp_s else None
         return self._submit(cid, lambda q: check_against_arm(pts, q, self.joint_names, self.limits),
                             sender, others, start_mono)

@@ -5,7 +5,8 @@ its latest measured joints, each of those grown by what the other can travel bef
 (SafetyParams.growth_m: per link the smaller of the robot's link-speed cap and the kinematic bound of
 its joint speeds at the measured pose, times the state's age plus the stopping time). The least clearance (axis distance - both radii - growth) must be at least
 `min_separation_m`. Only the meeting itself is exempt, as the contact monitor defines it (cell.contact.
-tip_in_meeting): while the dosing tip is over the held tube's mouth or inside its bore, and the tube lies in
+tip_in_meeting): while the dosing tip is over the held tube's mouth or inside the tube (for the drivers,
+within the tube's capsule radius below the mouth: see meeting()), and the tube lies in
 the meeting corridor (the horizontal band of radius meeting_corridor_radius_m around the layout's line of
 interaction, photo_point_m along interaction_direction), the delta's tool and platform against the tube and
 the gripper are the designed contact.
@@ -141,7 +142,14 @@ class SeparationCheck:
         # the approach region grows with the other robot: at its boundary the tool and the tube are still
         # min_separation_m apart after the growth, so entering it never passes through a refusal
         corridor = meeting_corridor(self.cell, self.safety.min_separation_m) + grow_m
-        meet = tip_in_meeting(tips, mouth, u, corridor, pg.tube_length_m, pg.tube_bore_radius_m)[0] & tube_in
+        # In the tube, the drivers take the tube's capsule (its outer radius and clearance, tube_radius_m), not
+        # the bore: their two states are tens of ms apart (the delta's setpoint ahead of its measured tip, the
+        # AUBO's measured tube behind its command), which at the tube's speed puts a tip that is in the bore
+        # 5-7 mm off its axis. Below the mouth and that near the axis the tip came in through the mouth (it
+        # cannot cross the wall), and refusing there would stop one robot with the tip in the moving tube. Where
+        # the tip is in the bore is measured by the contact monitor, stamp-paired, on the bore (its interlock).
+        meet = tip_in_meeting(tips, mouth, u, corridor, pg.tube_length_m,
+                              max(pg.tube_bore_radius_m, pg.tube_radius_m))[0] & tube_in
         if robot != "delta" and len(meet) and meet[0]:
             # an AUBO path that starts in the meeting carries it along the line (Section 6: the tube moves with
             # the tip inside, the delta following; the contact monitor watches the tip against the bore wall),
