@@ -295,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fault-rate", type=float, default=0.6, help="probability of a fault in a run")
     ap.add_argument("--fault-window-s", type=float, default=12.0, help="a fault comes this soon in a run [s]")
     ap.add_argument("--cycles-per-run", type=int, default=2)
-    # photo: the meetings in motion do not run in the emulated cell yet (README, known gaps)
+    # photo: the meetings in motion do not run reliably in the emulated cell yet (README, known gaps)
     ap.add_argument("--strategy", default="photo")
     ap.add_argument("--delay", type=float, default=2.0, help="the delta's delay t0 [s, cell time]")
     ap.add_argument("--seed", type=int, default=1)

@@ -251,6 +251,9 @@ class GuardedCore:
 
     def check_lease(self) -> str | None:
         """Called periodically: a lapsed lease stops and disarms the robot; returns the reason when it did."""
+        lease = self.control.lease          # read without the lock first: the control loop holds it through
+        if lease is None or self.control.mono() < lease.expires_s:      # its I/O, and the state publisher
+            return None                                                  # would wait behind it every period
         with self.lock:
             holder = self.control.lapsed()
             if holder is None:
@@ -355,6 +358,8 @@ class GuardedCore:
     def check_peer(self) -> str | None:
         """Periodic: a switch unconfirmed too long is refused; in interaction, a motion whose other robot's
         state went stale (its driver died, the link dropped) is stopped. Returns the reason when it acted."""
+        if self.switch is None and (self.scenario != "interaction" or self.running is None):
+            return None                     # nothing to watch (read without the lock, as in check_lease)
         with self.lock:
             now = self.clock.monotonic()
             if self.switch is not None and now - self.switch["t"] > self.safety.scenario_confirm_timeout_s:
