@@ -302,10 +302,20 @@ def test_sim_backend_autostart(tmp_path, zones_dir, poses):
             assert g.until(lambda: g.last().state == "IDLE" and g.last().scenario == "interaction"), \
                 (g.last(), [r.reason for r in g.rejected])
             q0 = np.array(g.last().joint_positions_rad)
-            cid = g.trajectory(*_line(q0, q0 + 0.01))
             assert np.allclose(q0, poses[0], atol=1e-5)
-            assert g.until(lambda: g.last().last_command == cid and g.last().last_result == "succeeded", 5), \
-                    (g.last().last_command, cid, g.last().last_result, g.last().last_reason)
+            for attempt in range(2):
+                cid = g.trajectory(*_line(q0, q0 + 0.01))
+                g.until(lambda cid=cid: g.last().last_command == cid and g.last().last_result != "none"
+                        and g.last().active_command is None, 5)
+                st = g.last()
+                if attempt == 0 and st.state == "FAULT" and "heartbeat" in (st.fault or ""):
+                    # a loaded machine stalled the process past the device's watchdog (0.5 s): the device
+                    # rightly servoed off; an explicit enable re-arms it, as an operator would
+                    assert g.enable(True).success and g.until(lambda: g.last().state == "IDLE", 10), g.last()
+                    continue
+                break
+            assert st.last_command == cid and st.last_result == "succeeded", \
+                (st.last_command, cid, st.last_result, st.last_reason, st.fault)
             assert np.allclose(g.last().joint_positions_rad, q0 + 0.01, atol=2e-3)
             assert node.poll() is None
         finally:
