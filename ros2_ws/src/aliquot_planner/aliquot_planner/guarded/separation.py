@@ -68,6 +68,7 @@ class SeparationCheck:
         self.dir = np.array(line.direction[:2])
         self.length = float(line.length_m)
         self._cache = None
+        self._mouth_cache = None
 
     def links(self, robot: str, q, carrying: str | None = None):
         """Link axes (..., k, 2, 3), radii (k,), names; NaN axes where a delta pose does not assemble."""
@@ -96,6 +97,17 @@ class SeparationCheck:
             seg, r, n = self.links(robot, q, carrying)
             c = (key, (seg, r, n, self.link_speed_bound(robot, q, carrying)))
             self._cache = c
+        return c[1]
+
+    def _held_mouth(self, q_aubo):
+        """The held tube's mouth and axis at the AUBO's measured joints, kept while they are the same
+        measurement (the delta checks every streamed setpoint against one AUBO state)."""
+        q = np.asarray(q_aubo, float)
+        key = q.tobytes()
+        c = self._mouth_cache
+        if c is None or c[0] != key:
+            c = (key, pl.tube_mouth_axis(q, self.cell.aubo, self.base))
+            self._mouth_cache = c
         return c[1]
 
     def link_speed_bound(self, robot: str, q, carrying: str | None = None, eps: float = 1e-4) -> np.ndarray:
@@ -130,7 +142,7 @@ class SeparationCheck:
         pg = self.cell.aubo.payload
         if robot == "delta":
             tips = own_seg[:, own_n.index("tool"), 1]                              # (K, 3)
-            mouth, u = pl.tube_mouth_axis(np.asarray(other_q, float), self.cell.aubo, self.base)
+            mouth, u = self._held_mouth(other_q)
             tube = oth_seg[oth_n.index("tube")]                                     # (2, 3)
             tube_in = np.full(len(tips), bool(np.all(self.in_corridor(tube))))
             a_names = oth_n
