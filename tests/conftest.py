@@ -18,3 +18,14 @@ ROOT = Path(__file__).resolve().parents[1]
 def zones_dir() -> Path:
     """Path of a zones artifact (zones.npz + zones.json + figures) matching config/cell.yaml."""
     return ensure_artifact(ROOT / "build" / "zones", ROOT / "config" / "cell.yaml")
+
+
+@pytest.fixture(scope="module")
+def rcl():
+    """rclpy initialised in this process for a test module's graph tests (the run's private domain)."""
+    import rclpy
+    rclpy.init()
+    try:
+        yield
+    finally:
+        rclpy.try_shutdown()

@@ -147,15 +147,6 @@ class Probe:
         self.node.destroy_node()
 
 
-@pytest.fixture(scope="module")
-def rcl():
-    import rclpy
-    rclpy.init()
-    try:
-        yield
-    finally:
-        rclpy.try_shutdown()
-
 
 def start_driver(procs, emu_port, tmp_path, zones_dir, extra_env=None, params=(), autostart=True):
     env = ros_env({"AUBO_GRAPH_USER": "cell", "AUBO_GRAPH_SECRET": secrets.token_hex(38), **(extra_env or {})})

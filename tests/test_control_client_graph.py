@@ -58,15 +58,6 @@ class SlowReleaseServer:
         self.node.destroy_node()
 
 
-@pytest.fixture()
-def rcl():
-    import rclpy
-    rclpy.init()
-    try:
-        yield
-    finally:
-        rclpy.try_shutdown()
-
 
 def test_a_slow_release_is_not_overtaken_by_a_renewal(rcl):
     import rclpy
