@@ -157,9 +157,10 @@ class SeparationCheck:
         # In the tube, the drivers take the tube's capsule (its outer radius and clearance, tube_radius_m), not
         # the bore: their two states are tens of ms apart (the delta's setpoint ahead of its measured tip, the
         # AUBO's measured tube behind its command), which at the tube's speed puts a tip that is in the bore
-        # 5-7 mm off its axis. Below the mouth and that near the axis the tip came in through the mouth (it
-        # cannot cross the wall), and refusing there would stop one robot with the tip in the moving tube. Where
-        # the tip is in the bore is measured by the contact monitor, stamp-paired, on the bore (its interlock).
+        # 5-7 mm off its axis, and refusing there would stop one robot with the tip in the moving tube. The
+        # price: a tip below the mouth up to tube_radius_m off the axis (in the bore, or against the tube's
+        # outside) is not refused here. The contact monitor pairs both states by stamp and judges the bore: a
+        # tip outside it below the mouth is a contact there, and its protective stop stops both robots.
         meet = tip_in_meeting(tips, mouth, u, corridor, pg.tube_length_m,
                               max(pg.tube_bore_radius_m, pg.tube_radius_m))[0] & tube_in
         if robot != "delta" and len(meet) and meet[0]:
