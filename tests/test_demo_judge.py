@@ -69,3 +69,13 @@ def test_report_json_holds_the_listed_keys(tmp_path):
     for k in ("contacts", "least_gap_m", "refusals", "faults", "scenario_share", "layout_source", "cycle_table"):
         assert k in back
     assert set(back["scenario_share"]) == {"home", "dosing", "interaction"}
+
+
+def test_a_strategy_runs_at_its_own_time_scale_where_demo_yaml_names_one():
+    from aliquot_planner.demo import time_scale_of
+
+    cfg = {"time_scale": 2.0, "time_scale_by_strategy": {"motion": 1.0}}
+    assert time_scale_of(cfg, "motion") == 1.0 and time_scale_of(cfg, "photo") == 2.0
+    assert time_scale_of({}, "photo") == 1.0
+    with pytest.raises(SystemExit, match="must be > 0"):
+        time_scale_of({"time_scale_by_strategy": {"stop": 0.0}}, "stop")

@@ -7,8 +7,9 @@ for `cycles_per_run` tubes. Prints the measured cycle times beside the discrete-
 paper's, checks they agree within `agreement_pct` and that no contact happened, writes build/demo/report.md
 (with `aliquot bag report`'s figures) and shuts everything down. Settings: config/demo.yaml.
 
-Time: the cell runs `time_scale` times faster (speeds x k, accelerations x k^2, durations / k) and so does
-the DES it is compared with; reported times are cell times (measured x k). ROS: localhost discovery and a
+Time: the cell runs `time_scale` times faster (speeds x k, accelerations x k^2, durations / k; a strategy
+named in `time_scale_by_strategy` at its own k) and so does the DES it is compared with; reported times are
+cell times (measured x k). ROS: localhost discovery and a
 private ROS_DOMAIN_ID, inherited by every process.
 """
 from __future__ import annotations
