@@ -99,12 +99,15 @@ class Probe:
     def enable(self, on=True):
         from std_srvs.srv import SetBool
         assert self.enable_cli.wait_for_service(timeout_sec=10.0)
-        fut = self.enable_cli.call_async(SetBool.Request(data=on))
         # Arming may power the arm on and release its brakes: up to startup_timeout_s (10 s) plus a few RPCs
-        # of rpc_timeout_s (3 s here) on a loaded machine, so the answer is awaited longer than that.
-        assert self.wait(fut.done, ENABLE_ANSWER_S), \
-            f"no answer to enable({on}) in {ENABLE_ANSWER_S} s; driver log:\n{self.log_tail()}"
-        return fut.result()
+        # of rpc_timeout_s (3 s here) on a loaded machine, so the answer is awaited longer than that. A
+        # service answer can also be lost on a loaded machine: enable is asked once more (it is idempotent).
+        futs = []
+        for _ in range(2):
+            futs.append(self.enable_cli.call_async(SetBool.Request(data=on)))
+            if self.wait(lambda: any(f.done() for f in futs), ENABLE_ANSWER_S / 2):
+                return next(f for f in futs if f.done()).result()
+        raise AssertionError(f"no answer to enable({on}) in {ENABLE_ANSWER_S} s; driver log:\n{self.log_tail()}")
 
     def log_tail(self, n=4000):
         return self.log.read_text()[-n:] if self.log is not None and self.log.exists() else "(no log)"

@@ -17,6 +17,7 @@ pytestmark = pytest.mark.ros
 
 RELEASE_ANSWER_S = 1.2   # how long the server takes to answer a release [s]
 LEASE_S = 0.6            # the client renews every LEASE_S / 3 = 0.2 s: several renewals fall in the wait
+STALL_S = 1.0            # a renewal answered this late [s], longer than the lease
 
 
 class SlowReleaseServer:
@@ -31,6 +32,8 @@ class SlowReleaseServer:
         self.node = rclpy.create_node("delta_driver", namespace=names.NAMESPACE)
         self.requests: list[tuple[str, str]] = []    # (holder, "claim" | "release") in processing order
         self.holder: str | None = None
+        self.times: list[float] = []
+        self.stall_claim: int | None = None       # the n-th request is answered STALL_S late
         self.node.create_service(SetParametersAtomically, names.driver_service("delta", "claim_control"),
                                  self._on_claim, callback_group=MutuallyExclusiveCallbackGroup())
         self.ex = MultiThreadedExecutor(num_threads=2)
@@ -42,6 +45,9 @@ class SlowReleaseServer:
         vals = {p.name: p.value for p in req.parameters}
         holder, release = vals["holder"].string_value, vals["release"].bool_value
         self.requests.append((holder, "release" if release else "claim"))
+        self.times.append(time.monotonic())
+        if not release and self.stall_claim is not None and len(self.requests) == self.stall_claim:
+            time.sleep(STALL_S)       # this renewal's answer comes late (as a lost one never comes)
         if release:
             time.sleep(RELEASE_ANSWER_S)
             self.holder = None
@@ -91,6 +97,41 @@ def test_a_slow_release_is_not_overtaken_by_a_renewal(rcl):
         assert kinds[-1] == "release", f"a claim reached the driver after the release: {server.requests}"
         assert server.holder is None
         assert not ctl.held["delta"]
+    finally:
+        stop.set()
+        spinner.join(timeout=5.0)
+        ctl.close()
+        ex.shutdown()
+        node.destroy_node()
+        server.close()
+
+
+def test_an_unanswered_renewal_does_not_stop_the_renewals(rcl):
+    """A renewal left unanswered (a service answer lost on a loaded machine) must not hold the next ones back,
+    or the lease lapses and the driver disarms the robot (the AUBO graph test's fuzz lost its lease so)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from aliquot_planner.guarded.client import ControlClient
+
+    server = SlowReleaseServer()
+    server.stall_claim = 3
+    node = rclpy.create_node("commander", namespace=names.NAMESPACE)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    ctl = ControlClient(node, ("delta",), lease_s=LEASE_S)
+    stop = threading.Event()
+    spinner = threading.Thread(target=lambda: [ex.spin_once(timeout_sec=0.02) for _ in iter(stop.is_set, True)],
+                               daemon=True)
+    spinner.start()
+    try:
+        assert ctl.claim(timeout=20.0)[0]
+        assert wait_for(lambda: len(server.times) >= 5, 20.0), server.requests
+        t_stalled_end = server.times[2] + STALL_S
+        # renewals kept going out during the stall: they queue at the server, which takes them one by one right
+        # after the stalled one (with renewals held back, the next would come a renewal period later)
+        queued = [t for t in server.times[3:] if t - t_stalled_end < 0.05]
+        assert len(queued) >= 2, [round(t - t_stalled_end, 3) for t in server.times[3:]]
     finally:
         stop.set()
         spinner.join(timeout=5.0)

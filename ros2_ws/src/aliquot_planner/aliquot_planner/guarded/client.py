@@ -48,7 +48,7 @@ class ControlClient:
         self.last: dict[str, str] = dict.fromkeys(self.robots, "")
         self.wanted = False                     # the commander's intent: hold control (claim) or not (release)
         self._lock = threading.Lock()           # the renewal timer runs on an executor thread
-        self._inflight: dict[str, object] = {}  # robot -> the claim (first or renewal) not yet answered
+        self._inflight: dict[str, tuple] = {}   # robot -> (the claim not yet answered, when it was sent [s])
         self._timer = node.create_timer(self.lease_s / 3.0, self._renew, callback_group=callback_group)
 
     def _call(self, robot: str, release: bool = False):
@@ -68,10 +68,14 @@ class ControlClient:
         with self._lock:
             if not self.wanted:
                 return
+            now = time.monotonic()
             for r, held in self.held.items():
-                busy = r in self._inflight and not self._inflight[r].done()
+                fut, sent = self._inflight.get(r, (None, 0.0))
+                # one renewal at a time; one unanswered for a renewal period counts as lost (a service answer
+                # can be lost on a loaded machine) and the next goes out, or the lease would lapse
+                busy = fut is not None and not fut.done() and now - sent < self.lease_s / 3.0
                 if held and not busy and self.clients[r].service_is_ready():
-                    self._inflight[r] = self._call(r)
+                    self._inflight[r] = (self._call(r), now)
 
     def _wait(self, futs, timeout: float, spin) -> bool:
         deadline = time.monotonic() + timeout
@@ -89,7 +93,7 @@ class ControlClient:
                 spin() if spin is not None else time.sleep(0.05)
         with self._lock:
             futs = {r: self._call(r) for r in self.robots if self.clients[r].service_is_ready()}
-            self._inflight.update(futs)
+            self._inflight.update({r: (f, time.monotonic()) for r, f in futs.items()})
         self._wait(list(futs.values()), max(0.1, deadline - time.monotonic()), spin)
         for r, f in futs.items():   # done callbacks run later, on the executor: read the answers now
             self._answer(r, f, False)
@@ -101,8 +105,10 @@ class ControlClient:
         deadline = time.monotonic() + timeout
         with self._lock:
             self.wanted = False
-            inflight = [f for f in self._inflight.values() if not f.done()]
-        self._wait(inflight, timeout, spin)     # a release sent before a renewal's answer could be overtaken
+            inflight = [f for f, _ in self._inflight.values() if not f.done()]
+        # a release sent before a renewal's answer could be overtaken by it; one unanswered for a renewal
+        # period is taken as lost
+        self._wait(inflight, min(timeout, self.lease_s / 3.0), spin)
         futs = [self._call(r, release=True) for r in self.robots if self.clients[r].service_is_ready()]
         ok = self._wait(futs, max(0.1, deadline - time.monotonic()), spin)
         with self._lock:
