@@ -34,9 +34,10 @@ def claim_request(holder: str, lease_s: float, release: bool = False) -> SetPara
 class ControlClient:
     """Claims and renews the control of the named robots' drivers for `node`.
 
-    A release is never overtaken by a renewal: renewals stop before the release is sent, and the release goes
-    out only once every renewal in flight has been answered (a driver answers one client in order), so a
-    driver slow to answer a release (its link down, stopping the arm) cannot be claimed again behind it."""
+    A release is not overtaken by a renewal: renewals stop before the release is sent, and the release goes
+    out once the latest renewal has been answered (a driver answers one client in order) or a renewal period
+    has passed, so a driver slow to answer a release (its link down, stopping the arm) is not claimed again
+    behind it; a claim answered after the release does not count as held."""
 
     def __init__(self, node, robots=names.ROBOTS, lease_s: float = 2.0, callback_group=None) -> None:
         self.node, self.robots, self.lease_s = node, tuple(robots), float(lease_s)
@@ -68,14 +69,11 @@ class ControlClient:
         with self._lock:
             if not self.wanted:
                 return
-            now = time.monotonic()
             for r, held in self.held.items():
-                fut, sent = self._inflight.get(r, (None, 0.0))
-                # one renewal at a time; one unanswered for a renewal period counts as lost (a service answer
-                # can be lost on a loaded machine) and the next goes out, or the lease would lapse
-                busy = fut is not None and not fut.done() and now - sent < self.lease_s / 3.0
-                if held and not busy and self.clients[r].service_is_ready():
-                    self._inflight[r] = (self._call(r), now)
+                if held and self.clients[r].service_is_ready():
+                    # every period, whether the last renewal was answered or not (an answer can be lost on a
+                    # loaded machine); the latest is kept for release() to wait on
+                    self._inflight[r] = (self._call(r), time.monotonic())
 
     def _wait(self, futs, timeout: float, spin) -> bool:
         deadline = time.monotonic() + timeout
