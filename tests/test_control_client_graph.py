@@ -65,7 +65,11 @@ class SlowReleaseServer:
 
 
 
-def test_a_slow_release_is_not_overtaken_by_a_renewal(rcl):
+@pytest.fixture()
+def commander(rcl):
+    """(the slow-release server, a ControlClient of /aliquot/commander for the delta). The commander's node
+    spins on its own thread, as the sequencer's does: the renewal timer runs there while release() waits on
+    the caller's thread."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -76,27 +80,12 @@ def test_a_slow_release_is_not_overtaken_by_a_renewal(rcl):
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     ctl = ControlClient(node, ("delta",), lease_s=LEASE_S)
-    # The commander's node spins on its own thread, as the sequencer's does: the renewal timer runs there while
-    # release() waits on the caller's thread.
     stop = threading.Event()
     spinner = threading.Thread(target=lambda: [ex.spin_once(timeout_sec=0.02) for _ in iter(stop.is_set, True)],
                                daemon=True)
     spinner.start()
     try:
-        ok, why = ctl.claim(timeout=20.0)
-        assert ok, why
-        assert server.holder == "/aliquot/commander"
-        assert wait_for(lambda: server.requests.count(("/aliquot/commander", "claim")) >= 3, 10.0), \
-            server.requests                                                       # renewals do go out
-        ok, why = ctl.release(timeout=10.0)
-        assert ok, why
-        assert not ctl.held["delta"]
-        time.sleep(5 * LEASE_S / 3.0)          # any renewal still queued or timed would have arrived by now
-        kinds = [k for _, k in server.requests]
-        assert kinds.count("release") == 1, server.requests
-        assert kinds[-1] == "release", f"a claim reached the driver after the release: {server.requests}"
-        assert server.holder is None
-        assert not ctl.held["delta"]
+        yield server, ctl
     finally:
         stop.set()
         spinner.join(timeout=5.0)
@@ -106,36 +95,33 @@ def test_a_slow_release_is_not_overtaken_by_a_renewal(rcl):
         server.close()
 
 
-def test_an_unanswered_renewal_does_not_stop_the_renewals(rcl):
+def test_a_slow_release_is_not_overtaken_by_a_renewal(commander):
+    server, ctl = commander
+    ok, why = ctl.claim(timeout=20.0)
+    assert ok, why
+    assert server.holder == "/aliquot/commander"
+    assert wait_for(lambda: server.requests.count(("/aliquot/commander", "claim")) >= 3, 10.0), \
+        server.requests                                                       # renewals do go out
+    ok, why = ctl.release(timeout=10.0)
+    assert ok, why
+    assert not ctl.held["delta"]
+    time.sleep(5 * LEASE_S / 3.0)          # any renewal still queued or timed would have arrived by now
+    kinds = [k for _, k in server.requests]
+    assert kinds.count("release") == 1, server.requests
+    assert kinds[-1] == "release", f"a claim reached the driver after the release: {server.requests}"
+    assert server.holder is None
+    assert not ctl.held["delta"]
+
+
+def test_an_unanswered_renewal_does_not_stop_the_renewals(commander):
     """A renewal left unanswered (a service answer lost on a loaded machine) must not hold the next ones back,
     or the lease lapses and the driver disarms the robot (the AUBO graph test's fuzz lost its lease so)."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    from aliquot_planner.guarded.client import ControlClient
-
-    server = SlowReleaseServer()
+    server, ctl = commander
     server.stall_claim = 3
-    node = rclpy.create_node("commander", namespace=names.NAMESPACE)
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    ctl = ControlClient(node, ("delta",), lease_s=LEASE_S)
-    stop = threading.Event()
-    spinner = threading.Thread(target=lambda: [ex.spin_once(timeout_sec=0.02) for _ in iter(stop.is_set, True)],
-                               daemon=True)
-    spinner.start()
-    try:
-        assert ctl.claim(timeout=20.0)[0]
-        assert wait_for(lambda: len(server.times) >= 5, 20.0), server.requests
-        t_stalled_end = server.times[2] + STALL_S
-        # renewals kept going out during the stall: they queue at the server, which takes them one by one right
-        # after the stalled one (with renewals held back, the next would come a renewal period later)
-        queued = [t for t in server.times[3:] if t - t_stalled_end < 0.05]
-        assert len(queued) >= 2, [round(t - t_stalled_end, 3) for t in server.times[3:]]
-    finally:
-        stop.set()
-        spinner.join(timeout=5.0)
-        ctl.close()
-        ex.shutdown()
-        node.destroy_node()
-        server.close()
+    assert ctl.claim(timeout=20.0)[0]
+    assert wait_for(lambda: len(server.times) >= 5, 20.0), server.requests
+    t_stalled_end = server.times[2] + STALL_S
+    # renewals kept going out during the stall: they queue at the server, which takes them one by one right
+    # after the stalled one (with renewals held back, the next would come a renewal period later)
+    queued = [t for t in server.times[3:] if t - t_stalled_end < 0.05]
+    assert len(queued) >= 2, [round(t - t_stalled_end, 3) for t in server.times[3:]]
